@@ -1,0 +1,3 @@
+from gcodetraj.cli import main
+
+main()

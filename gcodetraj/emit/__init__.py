@@ -1,0 +1,1 @@
+"""Sample a trajectory at the servo period and write tables and reports."""

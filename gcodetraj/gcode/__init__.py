@@ -1,0 +1,1 @@
+"""Front end: text -> blocks (parse) -> segments (interpret)."""

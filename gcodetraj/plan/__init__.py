@@ -1,0 +1,1 @@
+"""Planners: coupled (rolling-horizon reshaping), exact (parameter domain), pareto, catch."""

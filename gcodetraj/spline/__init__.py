@@ -1,0 +1,1 @@
+"""B-spline core: basis, evaluation, derivative control points, hull bounds, fitting."""
