@@ -1,0 +1,145 @@
+"""Machine limits and planner options, validated by pydantic.
+
+A machine file is TOML with a ``[limits]`` and a ``[planner]`` table (see samples/machine.toml).
+Command-line flags override it. Every message names the quantity, the axis, the value and the
+accepted range.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+
+from gcodetraj.errors import ConfigError, SourceSpot
+
+AXES = ("x", "y", "z")
+
+# Accepted ranges: (low, high) in the quantity's unit; low is exclusive.
+RANGES = {
+    "vmax": (0.0, 1e5, "mm/s"),
+    "amax": (0.0, 1e7, "mm/s^2"),
+    "jmax": (0.0, 1e10, "mm/s^3"),
+}
+PERIOD_RANGE = (1e-5, 0.1)  # s: 10 us .. 100 ms
+# Below this the solver's feasibility tolerance and float rounding of mm coordinates swamp it.
+MIN_TOLERANCE = 1e-5  # mm
+MAX_TOLERANCE = 100.0  # mm
+
+
+def _axis_triple(name: str, value) -> tuple[float, float, float]:
+    low, high, unit = RANGES[name]
+    if isinstance(value, (int, float)):
+        value = [value] * 3
+    values = list(value)
+    if len(values) != 3:
+        raise ValueError(f"{name} needs 1 or 3 values (x, y, z), got {len(values)}")
+    for axis, v in zip(AXES, values):
+        v = float(v)
+        if not (math.isfinite(v) and low < v <= high):
+            raise ValueError(
+                f"{name}[{axis}] = {v:g} is out of range: expected {low:g} < {name} <= {high:g} {unit}"
+            )
+    return tuple(float(v) for v in values)
+
+
+class Limits(BaseModel):
+    """Per-axis kinematic limits of the feed drives."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    vmax: tuple[float, float, float] = (80.0, 80.0, 80.0)
+    amax: tuple[float, float, float] = (500.0, 500.0, 500.0)
+    jmax: tuple[float, float, float] = (10000.0, 10000.0, 10000.0)
+
+    @field_validator("vmax", "amax", "jmax", mode="before")
+    @classmethod
+    def _check(cls, value, info):
+        return _axis_triple(info.field_name, value)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.array(self.vmax), np.array(self.amax), np.array(self.jmax)
+
+
+class PlannerOptions(BaseModel):
+    """How the planner and the emitter work."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    period: float = 0.001  # servo period, s
+    tolerance: float = 0.2  # default G64 blending tolerance in force before any G64 P, mm
+    rapid_tolerance: float = 0.5  # tolerance of G0 moves, mm
+    exact_tolerance: float = 0.001  # G61 exact path: interpolation tolerance, mm
+    control_points: int = 8  # cubic B-spline control points per planned piece
+    max_window: int = 12  # most pieces in one rolling-horizon window
+
+    @field_validator("period")
+    @classmethod
+    def _period(cls, v):
+        lo, hi = PERIOD_RANGE
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f"period = {v:g} s is out of range: expected {lo:g} <= period <= {hi:g} s")
+        return v
+
+    @field_validator("tolerance", "rapid_tolerance", "exact_tolerance")
+    @classmethod
+    def _tol(cls, v, info):
+        if not (math.isfinite(v) and MIN_TOLERANCE <= v <= MAX_TOLERANCE):
+            raise ValueError(
+                f"{info.field_name} = {v:g} mm is out of range: expected "
+                f"{MIN_TOLERANCE:g} <= {info.field_name} <= {MAX_TOLERANCE:g} mm "
+                "(smaller tolerances are below what the numbers can resolve)"
+            )
+        return v
+
+    @field_validator("control_points")
+    @classmethod
+    def _ctrl(cls, v):
+        if not 6 <= v <= 40:
+            raise ValueError(f"control_points = {v} is out of range: expected 6 <= control_points <= 40")
+        return v
+
+    @field_validator("max_window")
+    @classmethod
+    def _window(cls, v):
+        if not 2 <= v <= 64:
+            raise ValueError(f"max_window = {v} is out of range: expected 2 <= max_window <= 64")
+        return v
+
+
+class MachineConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    limits: Limits = Limits()
+    planner: PlannerOptions = PlannerOptions()
+
+
+def _first_message(err: ValidationError) -> str:
+    e = err.errors()[0]
+    where = ".".join(str(p) for p in e["loc"])
+    msg = e["msg"].removeprefix("Value error, ")
+    return f"{where}: {msg}" if where and where not in msg else msg
+
+
+def load_machine(path: str | None, overrides: dict | None = None) -> MachineConfig:
+    """Read a machine file (or the defaults) and apply flag overrides {"limits": {...}, "planner": {...}}."""
+    data: dict = {}
+    source = path or "<command line>"
+    if path is not None:
+        try:
+            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        except OSError as e:
+            raise ConfigError(f"cannot read machine file: {e.strerror}", SourceSpot(path)) from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ConfigError(f"machine file is not valid TOML: {e}", SourceSpot(path)) from None
+    for section, values in (overrides or {}).items():
+        merged = dict(data.get(section, {}))
+        merged.update({k: v for k, v in values.items() if v is not None})
+        data[section] = merged
+    try:
+        return MachineConfig.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(_first_message(e), SourceSpot(source)) from None

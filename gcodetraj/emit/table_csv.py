@@ -1,0 +1,151 @@
+"""Setpoint table as CSV, contract v1.
+
+    # format: gcodetraj-setpoints-1
+    # units: mm
+    # period_s: 0.001
+    # source: part.nc
+    # motion_time_s: 12.345
+    # <other meta keys, sorted>: <value>
+    t,x,y,z,vx,vy,vz,ax,ay,az,jx,jy,jz,line
+    0,1.5,...
+
+Numbers are the shortest text that reads back to the same float64 (Python's repr), whole
+numbers without ".0", negative zero as 0: lossless, locale-free and byte-for-byte stable.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+from gcodetraj.emit.atomic import atomic_write
+from gcodetraj.emit.sample import Table, TableFormatError
+from gcodetraj.errors import SourceSpot
+
+FORMAT = "gcodetraj-setpoints-1"
+COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "line")
+FIRST_KEYS = ("format", "units", "period_s", "source", "motion_time_s")
+NUMERIC_KEYS = ("period_s", "motion_time_s")
+CHUNK_ROWS = 20000  # bounds the memory of the formatting strings
+
+
+def format_numbers(values) -> list[str]:
+    """Shortest round-trip text of each float64; whole numbers (and -0.0) as integers."""
+    flat = np.asarray(values, dtype=float).ravel()
+    if not np.all(np.isfinite(flat)):
+        raise ValueError("a table holds a non-finite value")
+    whole = (flat == np.trunc(flat)) & (np.abs(flat) < 2.0**53)
+    out = np.empty(flat.size, dtype=object)
+    out[whole] = list(map(str, flat[whole].astype(np.int64).tolist()))
+    out[~whole] = list(map(repr, flat[~whole].tolist()))
+    return out.tolist()
+
+
+def _meta_text(value) -> str:
+    if isinstance(value, float):
+        return format_numbers([value])[0] if math.isfinite(value) else repr(value)
+    return " ".join(str(value).split("\n"))
+
+
+def header_lines(meta: dict) -> list[str]:
+    missing = [k for k in ("period_s", "source", "motion_time_s") if k not in meta]
+    if missing:
+        raise ValueError(f"table meta lacks {missing}")
+    bad = [k for k in meta if not isinstance(k, str) or not k.strip() or ":" in k or "\n" in k]
+    if bad:
+        raise ValueError(f"meta keys must be non-empty text without ':' or newlines: {bad}")
+    fixed = {"format": FORMAT, "units": "mm"}
+    keys = list(FIRST_KEYS) + sorted(k for k in meta if k not in FIRST_KEYS)
+    return [f"# {k}: {_meta_text(fixed[k] if k in fixed else meta[k])}\n" for k in keys]
+
+
+def write_csv(table: Table, path) -> None:
+    """Write ``table`` to ``path`` atomically (``-``: standard output)."""
+    numeric = np.column_stack([table.t, table.p, table.v, table.a, table.j])
+    with atomic_write(path) as f:
+        f.writelines(header_lines(table.meta))
+        f.write(",".join(COLUMNS) + "\n")
+        for lo in range(0, len(table), CHUNK_ROWS):
+            part = numeric[lo:lo + CHUNK_ROWS]
+            cells = np.empty((len(part), len(COLUMNS)), dtype=object)
+            cells[:, :-1] = np.reshape(format_numbers(part), part.shape)
+            cells[:, -1] = list(map(str, table.line[lo:lo + CHUNK_ROWS].tolist()))
+            row = ",".join(["%s"] * len(COLUMNS)) + "\n"
+            f.write((row * len(part)) % tuple(cells.ravel()))
+
+
+def read_csv(path) -> Table:
+    """Read a contract-v1 table; any defect is a TableFormatError naming the file and row."""
+    name = str(path)
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            text = f.read()
+    except OSError as e:
+        raise TableFormatError(f"cannot read the table: {e.strerror}", SourceSpot(name)) from None
+    except UnicodeDecodeError:
+        raise TableFormatError("the table is not UTF-8 text", SourceSpot(name)) from None
+    lines = text.splitlines()
+    meta, row = _read_header(lines, name)
+    body = lines[row:]
+    if not body:
+        raise TableFormatError("the table has no rows", SourceSpot(name, row))
+    try:
+        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
+    except ValueError:
+        _raise_bad_row(body, row, name)
+    bad = ~np.all(np.isfinite(data), axis=1) | (data[:, -1] != np.trunc(data[:, -1]))
+    if data.shape[1] != len(COLUMNS) or np.any(bad):
+        _raise_bad_row(body, row, name)
+    cols = [data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:13]]
+    return Table(*cols, data[:, 13].astype(np.int64), meta)
+
+
+def _read_header(lines: list[str], name: str) -> tuple[dict, int]:
+    meta: dict = {}
+    row = 0
+    while row < len(lines) and lines[row].startswith("#"):
+        key, sep, value = lines[row][1:].partition(":")
+        if not sep or not key.strip():
+            raise TableFormatError("expected a '# key: value' line", SourceSpot(name, row + 1, 1, lines[row]))
+        meta[key.strip()] = value.strip()
+        row += 1
+    spot = SourceSpot(name, row + 1, 1, lines[row] if row < len(lines) else "")
+    if meta.get("format") != FORMAT:
+        raise TableFormatError(f"not a {FORMAT} table (format: {meta.get('format')})", SourceSpot(name, 1))
+    if meta.get("units") != "mm":
+        raise TableFormatError(f"units must be mm, got {meta.get('units')}", SourceSpot(name, 1))
+    for key in NUMERIC_KEYS:
+        try:
+            meta[key] = float(meta[key])
+        except (KeyError, ValueError):
+            raise TableFormatError(f"the header needs a number for '{key}'", SourceSpot(name, 1)) from None
+    if "source" not in meta:
+        raise TableFormatError("the header needs 'source'", SourceSpot(name, 1))
+    if row >= len(lines) or lines[row].strip() != ",".join(COLUMNS):
+        raise TableFormatError(f"expected the column row '{','.join(COLUMNS)}'", spot)
+    del meta["format"], meta["units"]
+    return meta, row + 1
+
+
+def _raise_bad_row(body: list[str], offset: int, name: str):
+    """Error path only: find the first row that does not hold 13 finite numbers and a line."""
+    for i, text in enumerate(body):
+        cells = text.split(",")
+        problem = None
+        if len(cells) != len(COLUMNS):
+            problem = f"expected {len(COLUMNS)} values, found {len(cells)}"
+        else:
+            try:
+                values = [float(c) for c in cells]
+            except ValueError:
+                problem = "a value is not a number"
+            else:
+                if not all(math.isfinite(v) for v in values):
+                    problem = "a value is not finite"
+                elif values[-1] != math.trunc(values[-1]):
+                    problem = "the line column is not a whole number"
+        if problem:
+            raise TableFormatError(problem, SourceSpot(name, offset + i + 1, 1, text))
+    raise TableFormatError("the rows cannot be read", SourceSpot(name, offset + 1))

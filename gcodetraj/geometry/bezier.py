@@ -1,0 +1,77 @@
+"""Bezier pieces: Bernstein basis, de Casteljau subdivision, hodographs, B-spline splitting.
+
+Control points are arrays of shape (degree + 1, dim); rational curves pass homogeneous
+points (w x, w y, w z, w) and every operation here is linear in them.
+"""
+
+from __future__ import annotations
+
+from math import comb, perm
+
+import numpy as np
+
+
+def bernstein(degree: int, t: np.ndarray) -> np.ndarray:
+    """Basis values B_i^degree(t); shape (len(t), degree + 1)."""
+    t = np.asarray(t, dtype=float)[:, None]
+    i = np.arange(degree + 1)[None, :]
+    coef = np.array([comb(degree, k) for k in range(degree + 1)], dtype=float)
+    return coef * t**i * (1.0 - t) ** (degree - i)
+
+
+def split(ctrl: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """de Casteljau at t: control points of the pieces on [0, t] and [t, 1]."""
+    pts = np.array(ctrl, dtype=float)
+    left, right = [pts[0]], [pts[-1]]
+    while len(pts) > 1:
+        pts = (1.0 - t) * pts[:-1] + t * pts[1:]
+        left.append(pts[0])
+        right.append(pts[-1])
+    return np.array(left), np.array(right[::-1])
+
+
+def restrict(ctrl: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    """Control points of the same curve re-parameterised on [t0, t1] (0 <= t0 < t1 <= 1)."""
+    head = ctrl if t1 >= 1.0 else split(ctrl, t1)[0]
+    return head if t0 <= 0.0 else split(head, t0 / t1)[1]
+
+
+def hodograph(ctrl: np.ndarray, order: int) -> np.ndarray:
+    """Control points of the order-th derivative on the unit interval (degree - order)."""
+    degree = len(ctrl) - 1
+    if order > degree:
+        return np.zeros((1,) + np.shape(ctrl)[1:])
+    return perm(degree, order) * np.diff(ctrl, n=order, axis=0)
+
+
+def _insert_knot(ctrl: np.ndarray, knots: np.ndarray, degree: int, x: float):
+    """Boehm insertion of one knot x."""
+    k = int(np.searchsorted(knots, x, side="right")) - 1
+    s = int(np.count_nonzero(knots == x))
+    out = np.empty((len(ctrl) + 1,) + ctrl.shape[1:])
+    for i in range(len(out)):
+        if i <= k - degree:
+            out[i] = ctrl[i]
+        elif i >= k - s + 1:
+            out[i] = ctrl[i - 1]
+        else:
+            a = (x - knots[i]) / (knots[i + degree] - knots[i])
+            out[i] = (1.0 - a) * ctrl[i - 1] + a * ctrl[i]
+    return out, np.insert(knots, k + 1, x)
+
+
+def bspline_to_bezier(ctrl: np.ndarray, degree: int, knots: np.ndarray):
+    """Split a clamped B-spline into Bezier pieces.
+
+    Returns ``breaks`` (the distinct knots, shape (m + 1,)) and ``pieces`` of shape
+    (m, degree + 1, dim): piece j covers [breaks[j], breaks[j + 1]].
+    """
+    ctrl = np.asarray(ctrl, dtype=float)
+    knots = np.asarray(knots, dtype=float)
+    breaks = np.unique(knots)
+    for x in breaks[1:-1]:
+        for _ in range(degree - int(np.count_nonzero(knots == x))):
+            ctrl, knots = _insert_knot(ctrl, knots, degree, x)
+    m = len(breaks) - 1
+    pieces = np.stack([ctrl[j * degree : j * degree + degree + 1] for j in range(m)])
+    return breaks, pieces

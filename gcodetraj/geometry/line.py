@@ -1,0 +1,74 @@
+"""Straight moves: G0 rapids and G1 feeds. s(u) = p0 + u (p1 - p0)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+
+
+class Line(Segment):
+    __slots__ = ("_p0", "_p1", "line", "feed", "control", "kind")
+
+    def __init__(self, start, end, line: int, feed: float, control: PathControl, kind: str = "line"):
+        self._p0 = np.array(start, dtype=float)
+        self._p1 = np.array(end, dtype=float)
+        self.line = line
+        self.feed = feed
+        self.control = control
+        self.kind = kind
+
+    @property
+    def start(self) -> np.ndarray:
+        return self._p0
+
+    @property
+    def end(self) -> np.ndarray:
+        return self._p1
+
+    @property
+    def delta(self) -> np.ndarray:
+        return self._p1 - self._p0
+
+    def at(self, u, order: int = 0) -> np.ndarray:
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        if order == 0:
+            return self._p0 + u[:, None] * self.delta
+        if order == 1:
+            return np.broadcast_to(self.delta, (len(u), 3)).copy()
+        return np.zeros((len(u), 3))
+
+    @property
+    def length(self) -> float:
+        return float(math.dist(self._p0, self._p1))
+
+    def derivative_bounds(self, u0: float, u1: float) -> np.ndarray:
+        out = np.zeros((3, 3))
+        out[0] = np.abs(self.delta)
+        return out
+
+    def via_points(self, n: int) -> np.ndarray:
+        return self.at(np.linspace(0.0, 1.0, n))
+
+    def chord_pieces(self, max_deviation: float) -> list[ChordPiece]:
+        return [ChordPiece(0.0, 1.0, 0.0)]
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        d = self.delta
+        dd = float(d @ d)
+        t = np.zeros(len(p)) if dd == 0.0 else np.clip((p - self._p0) @ d / dd, 0.0, 1.0)
+        return np.linalg.norm(p - (self._p0 + t[:, None] * d), axis=1)
+
+    def to_json(self) -> dict:
+        return {
+            "line": self.line,
+            "kind": self.kind,
+            "start": self._p0.tolist(),
+            "end": self._p1.tolist(),
+        }
+
+    def __repr__(self) -> str:
+        return f"Line({self.kind}, line {self.line}, {self._p0.tolist()} -> {self._p1.tolist()})"

@@ -1,0 +1,197 @@
+"""The default planner: coupled time-optimal reshaping over a rolling horizon.
+
+Each window covers the stopping distance ahead (or ends at a programmed stop) and must end at
+rest, so the plan it leaves behind is always a safe continuation. A window's durations are
+searched between an optimistic guess (the jerk-limited reference profile) and a known-feasible
+plan (the previous window's tail plus a rest-to-rest move along the new chord); the first
+feasible QP is taken. Only its first piece is committed. If no QP succeeds, the safe plan
+itself is used: the compile never fails for lack of a solution.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gcodetraj.config import MachineConfig
+from gcodetraj.errors import InfeasibleError, SourceSpot
+from gcodetraj.geometry.base import Program
+from gcodetraj.plan import reference
+from gcodetraj.plan.pieces import Piece, build_pieces
+from gcodetraj.plan.window import PlannedPiece, State, operators, start_points, window_qp
+from gcodetraj.spline.bspline import basis_matrix, clamped_knots
+from gcodetraj.trajectory import Trajectory, TrajectoryPiece
+
+# Interpolation steps from the optimistic durations (0) towards the safe ones (1).
+LADDER = (0.0, 0.35, 0.7)
+STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
+EXACT_SLACK = 1e-9  # relative slack of the exact post-solve check (float rounding only)
+
+
+@dataclass
+class PlanStats:
+    pieces: int = 0
+    windows: int = 0
+    qp_solves: int = 0
+    fallbacks: list = field(default_factory=list)  # {"line": .., "reason": ..}
+    wall_s: float = 0.0
+
+
+@dataclass
+class PlanResult:
+    trajectory: Trajectory
+    stats: PlanStats
+
+
+class _Limits:
+    def __init__(self, config: MachineConfig):
+        self.v, self.a, self.j = config.limits.arrays()
+
+    def caps(self, p: Piece) -> tuple[float, float, float]:
+        d = p.direction
+        v = reference.axis_caps(d, self.v)
+        return (min(v, p.feed), reference.axis_caps(d, self.a), reference.axis_caps(d, self.j))
+
+
+def rest_to_rest(p: Piece, n: int, lim: _Limits) -> PlannedPiece:
+    """A move along the chord from rest to rest; its duration meets every limit exactly."""
+    lam = np.concatenate([[0.0, 0.0], np.linspace(0.0, 1.0, n - 4), [1.0, 1.0]])
+    ctrl = p.a + np.outer(lam, p.b - p.a)
+    d1, d2, d3 = operators(n)
+    need = [np.max(np.abs(d1 @ ctrl) / lim.v), math.sqrt(np.max(np.abs(d2 @ ctrl) / lim.a)),
+            np.max(np.abs(d3 @ ctrl) / lim.j) ** (1 / 3)]
+    if math.isfinite(p.feed):
+        need.append(np.max(np.linalg.norm(d1 @ ctrl, axis=1)) / p.feed)
+    return PlannedPiece(ctrl, float(max(need)) * (1.0 + 1e-9))
+
+
+def _exact_ok(pp: PlannedPiece, p: Piece, lim: _Limits, n: int) -> bool:
+    """The hull guarantee checked with the true limits, the tube and the feed cap."""
+    d1, d2, d3 = operators(n)
+    T = pp.duration
+    c = pp.ctrl
+    tight = 1.0 + EXACT_SLACK
+    if np.any(np.abs(d1 @ c) > lim.v * T * tight) or np.any(np.abs(d2 @ c) > lim.a * T * T * tight):
+        return False
+    if np.any(np.abs(d3 @ c) > lim.j * T ** 3 * tight):
+        return False
+    if math.isfinite(p.feed) and np.any(np.linalg.norm(d1 @ c, axis=1) > p.feed * T * tight):
+        return False
+    rel = c - p.a
+    along = rel @ p.direction
+    lateral = np.linalg.norm(rel - np.outer(along, p.direction), axis=1)
+    slack = 1e-9 * max(1.0, p.length)
+    return bool(np.all(lateral <= p.radius + slack) and np.all(along >= -slack)
+                and np.all(along <= p.length + slack))
+
+
+def _end_state(pp: PlannedPiece, n: int) -> State:
+    d1, d2, _ = operators(n)
+    T = pp.duration
+    return State(pp.ctrl[-1].copy(), d1[-1] @ pp.ctrl / T, d2[-1] @ pp.ctrl / (T * T))
+
+
+def _line_marks(pp: PlannedPiece, p: Piece, n: int) -> tuple[tuple[float, int], ...]:
+    if len(p.marks) == 1:
+        return ((0.0, p.marks[0][1]),)
+    tau = np.linspace(0.0, 1.0, 257)
+    along = (basis_matrix(clamped_knots(3, n), 3, tau) @ pp.ctrl - p.a) @ p.direction
+    marks = [(0.0, p.marks[0][1])]
+    for dist, line in p.marks[1:]:
+        hit = np.nonzero(along >= dist)[0]
+        marks.append((float(tau[hit[0]]) if len(hit) else 1.0, line))
+    return tuple(marks)
+
+
+class _Horizon:
+    def __init__(self, pieces: list[Piece], config: MachineConfig):
+        self.pieces = pieces
+        self.n = config.planner.control_points
+        self.max_window = config.planner.max_window
+        self.lim = _Limits(config)
+        self.caps = [self.lim.caps(p) for p in pieces]
+
+    def window_end(self, k: int, at_least: int) -> int:
+        """Index after the window's last piece: covers the stopping distance, ends at a stop."""
+        v, a, j = self.caps[k]
+        need = STOP_MARGIN * reference.speed_change_distance(v, 0.0, a, j)
+        end, covered = k, 0.0
+        while end < len(self.pieces):
+            covered += self.pieces[end].length if end > k else 0.0
+            end += 1
+            if self.pieces[end - 1].stop_after:
+                break
+            if end - k >= max(at_least, 2) and (covered >= need or end - k >= self.max_window):
+                break
+        return end
+
+    def reference_durations(self, win: list[Piece], ks: range, v_start: float) -> np.ndarray:
+        caps = [self.caps[k] for k in ks]
+        junction = []
+        for i in range(len(win) - 1):
+            p, q = win[i], win[i + 1]
+            vj = reference.corner_speed(p.direction, q.direction, min(p.radius, q.radius), p.length,
+                                        q.length, min(caps[i][1], caps[i + 1][1]),
+                                        min(caps[i][2], caps[i + 1][2]))
+            junction.append(min(vj, caps[i][0], caps[i + 1][0]))
+        junction.append(0.0)
+        return reference.durations([p.length for p in win], [c[0] for c in caps],
+                                   [c[1] for c in caps], [c[2] for c in caps], junction, v_start)
+
+
+def plan_coupled(program: Program, config: MachineConfig) -> PlanResult:
+    """Plan the whole program; every committed piece has passed the exact hull check."""
+    t0 = time.perf_counter()
+    pieces = build_pieces(program, config.planner)
+    stats = PlanStats(pieces=len(pieces))
+    hz = _Horizon(pieces, config)
+    n = hz.n
+    state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
+    if pieces:
+        state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
+    out: list[TrajectoryPiece] = []
+    tail: list[PlannedPiece] = []
+    k = 0
+    while k < len(pieces):
+        end = hz.window_end(k, len(tail))
+        ks = range(k, end)
+        win = pieces[k:end]
+        safe = tail + [rest_to_rest(p, n, hz.lim) for p in win[len(tail):]]
+        t_safe = np.array([s.duration for s in safe])
+        t_ref = np.minimum(hz.reference_durations(win, ks, float(np.linalg.norm(state.v))), t_safe)
+        if tail:  # the committed state fixes the first points; only the tail's duration fits them
+            t_ref[0] = t_safe[0]
+        stops = [False] * len(win)
+        chosen = None
+        qp = window_qp(len(win), n)
+        stats.windows += 1
+        for lam in LADDER:
+            stats.qp_solves += 1
+            sol = qp.solve(win, (1 - lam) * t_ref + lam * t_safe, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops)
+            if sol is not None and all(_exact_ok(s, p, hz.lim, n) for s, p in zip(sol, win)):
+                chosen = sol
+                break
+        if chosen is None:
+            chosen = safe
+            stats.fallbacks.append({"line": win[0].marks[0][1], "reason": "no window solve met the limits; continued the safe plan"})
+        head = chosen[0]
+        ctrl = head.ctrl.copy()
+        ctrl[:3] = start_points(state, head.duration, n)
+        head = PlannedPiece(ctrl, head.duration)
+        if not _exact_ok(head, win[0], hz.lim, n):
+            line = win[0].marks[0][1]
+            raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
+                                  SourceSpot(program.file, line))
+        out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0], n)))
+        state = _end_state(head, n)
+        if win[0].stop_after:
+            state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
+            if win[0].dwell_after > 0:
+                out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
+        tail = list(chosen[1:])
+        k += 1
+    stats.wall_s = time.perf_counter() - t0
+    return PlanResult(Trajectory(out), stats)

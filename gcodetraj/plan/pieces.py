@@ -1,0 +1,167 @@
+"""Program -> pieces: straight chords, each with a convex tube that lies inside the tolerance.
+
+Every piece is planned as one cubic B-spline whose control points stay inside the piece's tube,
+so by the convex hull property the whole planned curve stays inside it. A tube of radius
+``tol - dev`` around a chord that deviates at most ``dev`` from the programmed curve lies within
+``tol`` of the curve (see ChordPiece in geometry/base.py). Arcs and splines are split into
+chords; runs of short, nearly collinear moves are merged into one chord.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gcodetraj.config import PlannerOptions
+from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
+
+# Share of the tolerance a chord may use for its own deviation; the rest is the tube.
+CHORD_SHARE = 0.25
+MERGE_SHARE = 0.5
+MAX_MERGED = 64
+# Tangent change (rad) above which G61 treats a junction as a corner and stops there.
+CORNER_ANGLE = 1e-3
+
+
+@dataclass
+class Piece:
+    a: np.ndarray  # chord start (mm)
+    b: np.ndarray  # chord end (mm)
+    radius: float  # tube radius around the chord (mm)
+    feed: float  # path speed cap (mm/s); inf for rapids
+    rapid: bool
+    marks: list[tuple[float, int]]  # (distance along the chord where a source line starts, line)
+    stop_after: bool = False  # the machine must be at rest at b
+    dwell_after: float = 0.0  # seconds held at b
+    stop_line: int = 0  # source line of the stop or dwell at b
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.b - self.a))
+
+    @property
+    def direction(self) -> np.ndarray:
+        return (self.b - self.a) / self.length
+
+
+def _tolerance(seg: Segment, opts: PlannerOptions) -> float:
+    if seg.kind == "rapid":
+        return opts.rapid_tolerance
+    if seg.control.mode is PathMode.EXACT_PATH:
+        return opts.exact_tolerance
+    p = seg.control.p
+    return opts.tolerance if p is None or p <= 0 else max(p, opts.exact_tolerance)
+
+
+def tolerance_of(opts: PlannerOptions):
+    """The tolerance each segment is held to (what verify checks)."""
+    return lambda seg: _tolerance(seg, opts)
+
+
+def _chords(seg: Segment, tol: float) -> list[Piece]:
+    out = []
+    for cp in seg.chord_pieces(CHORD_SHARE * tol):
+        a, b = seg.at(np.array([cp.u0, cp.u1]))
+        if np.linalg.norm(b - a) <= 1e-9:
+            continue
+        out.append(Piece(a, b, tol - cp.deviation, seg.feed, seg.kind == "rapid", [(0.0, seg.line)]))
+    return out
+
+
+def _mergeable(p: Piece, q: Piece, tol_p: float, tol_q: float) -> bool:
+    return p.rapid == q.rapid and p.feed == q.feed and tol_p == tol_q and not p.stop_after
+
+
+def _merge_runs(pieces: list[Piece], tols: list[float]) -> list[Piece]:
+    """Greedily merge runs whose vertices all lie close to the run's chord."""
+    out: list[Piece] = []
+    i = 0
+    while i < len(pieces):
+        first = pieces[i]
+        tol = tols[i]
+        dev_budget = MERGE_SHARE * tol
+        best = i
+        j = i + 1
+        while j < len(pieces) and j - i < MAX_MERGED and _mergeable(pieces[j - 1], pieces[j], tols[j - 1], tols[j]):
+            a, b = first.a, pieces[j].b
+            chord = b - a
+            length = float(np.linalg.norm(chord))
+            if length <= 1e-9:
+                break
+            d = chord / length
+            verts = np.array([pieces[k].b for k in range(i, j)])
+            rel = verts - a
+            along = rel @ d
+            perp = np.linalg.norm(rel - np.outer(along, d), axis=1)
+            own_dev = max(tol - pieces[k].radius for k in range(i, j + 1))
+            if along.min() < 0 or along.max() > length or perp.max() + own_dev > dev_budget:
+                break
+            best = j
+            j += 1
+        if best == i:
+            out.append(first)
+        else:
+            a, b = first.a, pieces[best].b
+            d = (b - a) / np.linalg.norm(b - a)
+            own_dev = max(tol - pieces[k].radius for k in range(i, best + 1))
+            rel = np.array([pieces[k].b for k in range(i, best)]) - a
+            along = rel @ d
+            perp = np.linalg.norm(rel - np.outer(along, d), axis=1)
+            marks = [first.marks[0]]
+            for k in range(i + 1, best + 1):
+                line = pieces[k].marks[0][1]
+                if line != marks[-1][1]:
+                    marks.append((float(along[k - i - 1]), line))
+            last = pieces[best]
+            out.append(
+                Piece(a, b, tol - own_dev - float(perp.max()), first.feed, first.rapid, marks,
+                      last.stop_after, last.dwell_after, last.stop_line)
+            )
+        i = best + 1
+    return out
+
+
+def _tangent_jump(prev: Segment, seg: Segment) -> float:
+    t0 = prev.at(np.array([1.0]), 1)[0]
+    t1 = seg.at(np.array([0.0]), 1)[0]
+    n0, n1 = np.linalg.norm(t0), np.linalg.norm(t1)
+    if n0 == 0 or n1 == 0:
+        return math.pi
+    return math.acos(max(-1.0, min(1.0, float(t0 @ t1) / (n0 * n1))))
+
+
+def build_pieces(program: Program, opts: PlannerOptions) -> list[Piece]:
+    """The program's motion as tube pieces, in order; the last one ends at rest."""
+    pieces: list[Piece] = []
+    tols: list[float] = []
+    prev: Segment | None = None
+    for item in program.items:
+        if isinstance(item, Segment):
+            if item.length <= 1e-9:
+                continue
+            tol = _tolerance(item, opts)
+            if pieces and prev is not None and not pieces[-1].stop_after:
+                corner = _tangent_jump(prev, item) > CORNER_ANGLE
+                exact = PathMode.EXACT_PATH in (prev.control.mode, item.control.mode)
+                if corner and exact:
+                    pieces[-1].stop_after = True
+                    pieces[-1].stop_line = prev.line
+            new = _chords(item, tol)
+            if not new:
+                continue
+            if item.control.mode is PathMode.EXACT_STOP:
+                new[-1].stop_after = True
+                new[-1].stop_line = item.line
+            pieces.extend(new)
+            tols.extend([tol] * len(new))
+            prev = item
+        elif isinstance(item, (Dwell, Stop)) and pieces:
+            pieces[-1].stop_after = True
+            pieces[-1].stop_line = item.line
+            if isinstance(item, Dwell):
+                pieces[-1].dwell_after += item.seconds
+    if pieces:
+        pieces[-1].stop_after = True
+    return _merge_runs(pieces, tols)
