@@ -73,7 +73,7 @@ def _report(program, config, plan, table, check, wall) -> dict:
                    "jmax": list(config.limits.jmax)},
         "period_s": config.planner.period,
         "solver": {"pieces": plan.stats.pieces, "windows": plan.stats.windows,
-                   "qp_solves": plan.stats.qp_solves, "fallbacks": plan.stats.fallbacks},
+                   "lp_solves": plan.stats.lp_solves, "fallbacks": plan.stats.fallbacks},
         "verify": {c.name: {"ok": c.ok, "worst_ratio": c.worst_ratio, "where": c.where} for c in check.checks},
         "wall_time_s": wall,
     }
@@ -92,7 +92,7 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)) -> 
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
     plan = plan_coupled(program, config)
-    table = sample(plan.trajectory, config.planner.period)
+    table = sample(plan.trajectory, config.planner.period, os.path.basename(path))
     check = verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
     if not check.ok:
         bad = [c for c in check.checks if not c.ok]
@@ -100,8 +100,7 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)) -> 
                                 + "\n".join(f"  {c.name}: {c.where} {c.detail}" for c in bad), SourceSpot(path))
     wall = time.perf_counter() - t0
     report = _report(program, config, plan, table, check, wall)
-    table.meta.update({"source": os.path.basename(path), "motion_time_s": repr(float(plan.trajectory.duration)),
-                       "mode": "coupled", "tolerance_mm": repr(config.planner.tolerance)})
+    table.meta.update({"mode": "coupled", "tolerance_mm": config.planner.tolerance})
     return CompileResult(program, plan.trajectory, table, check, report)
 
 

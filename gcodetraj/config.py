@@ -73,7 +73,7 @@ class PlannerOptions(BaseModel):
     tolerance: float = 0.2  # default G64 blending tolerance in force before any G64 P, mm
     rapid_tolerance: float = 0.5  # tolerance of G0 moves, mm
     exact_tolerance: float = 0.001  # G61 exact path: interpolation tolerance, mm
-    control_points: int = 8  # cubic B-spline control points per planned piece
+    control_points: int = 12  # cubic B-spline control points per planned piece
     max_window: int = 12  # most pieces in one rolling-horizon window
 
     @field_validator("period")

@@ -60,16 +60,13 @@ class Trajectory:
         self._mark_t = np.array(mark_t)
         self._mark_line = np.array(mark_line, dtype=np.int64)
         self._durations = np.array([p.duration for p in self.pieces])
-        self._group_of = np.zeros(len(self.pieces), dtype=np.int64)
-        self._index_in_group = np.zeros(len(self.pieces), dtype=np.int64)
-        self._groups = self._group_by_shape()
-
-    def _group_by_shape(self):
-        """Pieces sharing (degree, n_ctrl) share knots and operators: evaluate them together."""
+        # Pieces sharing (degree, n_ctrl) share knots and operators: evaluate them together.
         shapes: dict[tuple[int, int], list[int]] = {}
         for k, p in enumerate(self.pieces):
             shapes.setdefault((p.degree, len(p.ctrl)), []).append(k)
-        groups = []
+        self._group_of = np.zeros(len(self.pieces), dtype=np.int64)
+        self._index_in_group = np.zeros(len(self.pieces), dtype=np.int64)
+        self._groups = []
         for g, ((degree, n), members) in enumerate(shapes.items()):
             self._group_of[members] = g
             self._index_in_group[members] = np.arange(len(members))
@@ -77,8 +74,7 @@ class Trajectory:
             knots = clamped_knots(degree, n)
             derivs = [np.einsum("ij,mjd->mid", derivative_operator(knots, degree, r), ctrl)
                       for r in range(min(degree, 3) + 1)]
-            groups.append((degree, knots, derivs))
-        return groups
+            self._groups.append((degree, knots, derivs))
 
     def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration and jerk at each t; each (len(t), 3)."""
@@ -88,6 +84,7 @@ class Trajectory:
             raise ValueError(f"t outside [0, {self.duration}]")
         k = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.pieces) - 1)
         tau = np.clip((t - self.breaks[k]) / self._durations[k], 0.0, 1.0)
+        tau[t >= self.duration] = 1.0  # rounding in the break times must not leave the final rest
         out = np.zeros((4, len(t), 3))
         for g, (degree, knots, derivs) in enumerate(self._groups):
             rows = np.nonzero(self._group_of[k] == g)[0]
@@ -96,7 +93,10 @@ class Trajectory:
             for r, cr in enumerate(derivs):
                 first, values = nonzero_basis(knots[r:len(knots) - r], degree - r, tau[rows])
                 active = cr[which[:, None], first[:, None] + np.arange(degree - r + 1)]
-                out[r, rows] = np.einsum("mj,mjd->md", values, active) * (inv_t**r)[:, None]
+                if r == 0:  # relative to the first active point: a dwell holds exactly still
+                    out[0, rows] = active[:, 0] + np.einsum("mj,mjd->md", values, active - active[:, :1])
+                else:
+                    out[r, rows] = np.einsum("mj,mjd->md", values, active) * (inv_t**r)[:, None]
         return out[0], out[1], out[2], out[3]
 
     def line_at(self, t) -> np.ndarray:

@@ -38,10 +38,6 @@ class Table:
     def __len__(self) -> int:
         return len(self.t)
 
-    @property
-    def period(self) -> float:
-        return float(self.meta["period_s"])
-
 
 def sample_times(duration: float, period: float) -> np.ndarray:
     """0, h, 2h, ... strictly before ``duration``, then ``duration`` itself."""

@@ -49,7 +49,7 @@ def _meta_text(value) -> str:
     return " ".join(str(value).split("\n"))
 
 
-def header_lines(meta: dict) -> list[str]:
+def _header_lines(meta: dict) -> list[str]:
     missing = [k for k in ("period_s", "source", "motion_time_s") if k not in meta]
     if missing:
         raise ValueError(f"table meta lacks {missing}")
@@ -63,17 +63,15 @@ def header_lines(meta: dict) -> list[str]:
 
 def write_csv(table: Table, path) -> None:
     """Write ``table`` to ``path`` atomically (``-``: standard output)."""
-    numeric = np.column_stack([table.t, table.p, table.v, table.a, table.j])
+    # Source lines are whole numbers, so they print as integers from the same float matrix.
+    numeric = np.column_stack([table.t, table.p, table.v, table.a, table.j, table.line])
+    row = ",".join(["%s"] * len(COLUMNS)) + "\n"
     with atomic_write(path) as f:
-        f.writelines(header_lines(table.meta))
+        f.writelines(_header_lines(table.meta))
         f.write(",".join(COLUMNS) + "\n")
         for lo in range(0, len(table), CHUNK_ROWS):
             part = numeric[lo:lo + CHUNK_ROWS]
-            cells = np.empty((len(part), len(COLUMNS)), dtype=object)
-            cells[:, :-1] = np.reshape(format_numbers(part), part.shape)
-            cells[:, -1] = list(map(str, table.line[lo:lo + CHUNK_ROWS].tolist()))
-            row = ",".join(["%s"] * len(COLUMNS)) + "\n"
-            f.write((row * len(part)) % tuple(cells.ravel()))
+            f.write((row * len(part)) % tuple(format_numbers(part)))
 
 
 def read_csv(path) -> Table:

@@ -28,7 +28,7 @@ def write_npz(table: Table, path) -> None:
         for name, arr in arrays.items():
             info = zipfile.ZipInfo(f"{name}.npy", date_time=FIXED_TIME)
             with zf.open(info, "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.ascontiguousarray(arr), allow_pickle=False)
+                np.lib.format.write_array(member, np.asarray(arr, order="C"), allow_pickle=False)
 
 
 def read_npz(path) -> Table:
@@ -37,7 +37,7 @@ def read_npz(path) -> Table:
     try:
         with np.load(path, allow_pickle=False) as z:
             found = {key: z[key] for key in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as e:
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as e:
         raise TableFormatError(f"cannot read the table: {e}", SourceSpot(name)) from None
     if str(found.get("format", "")) != FORMAT:
         raise TableFormatError(f"not a {FORMAT} table", SourceSpot(name))

@@ -48,8 +48,9 @@ def ijk_center(plane: str, start, end, offset, absolute: bool, inch: bool, col: 
     t_abs = CENTER_ARC_RADIUS_TOLERANCE[inch]
     if abs_err > 100.0 * t_abs or (abs_err > t_abs and rel_err > SPIRAL_RELATIVE_TOLERANCE):
         raise BlockError(
-            f"Radius to end of arc differs from radius to start: {_where(plane, start, center, end)} "
-            f"r1={r1:.4f} r2={r2:.4f} abs_err={abs_err:.4g} rel_err={rel_err * 100:.4f}%", col)
+            "Radius to end of arc differs from radius to start: "
+            f"{_where(plane, start, center, end)} r1={r1:.4f} r2={r2:.4f} "
+            f"abs_err={abs_err:.4g} rel_err={rel_err * 100:.4f}%", col)
     return center
 
 

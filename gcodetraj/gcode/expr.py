@@ -25,6 +25,8 @@ INTEGER_TOLERANCE = 1e-4  # LinuxCNC read_integer_value: how far from an integer
 
 def parameter_index(value: float) -> int | None:
     """The parameter number that ``value`` names, or None if it names none."""
+    if not math.isfinite(value):
+        return None
     nearest = round(value)
     if abs(value - nearest) > INTEGER_TOLERANCE or not 1 <= nearest <= MAX_PARAMETER:
         return None
@@ -71,18 +73,15 @@ class Parameter(Expr):
     key: int | str | Expr
     spot: SourceSpot
 
-    def index(self, params: Params) -> int | str | None:
-        """The key this parameter reads, or None for a number out of range."""
-        if isinstance(self.key, Expr):
-            return parameter_index(self.key.evaluate(params))
-        return self.key
-
     def evaluate(self, params: Params) -> float:
-        key = self.index(params)
-        if key is None:
-            raise GcodeSemanticError(
-                f"parameter number must be an integer from 1 to {MAX_PARAMETER}", self.spot
-            )
+        key = self.key
+        if isinstance(key, Expr):
+            number = key.evaluate(params)
+            key = parameter_index(number)
+            if key is None:
+                raise GcodeSemanticError(
+                    f"parameter number must be an integer from 1 to {MAX_PARAMETER}"
+                    f" (got {format_number(number)})", self.spot)
         if isinstance(key, str):
             if key not in params:
                 raise GcodeSemanticError(f"named parameter #<{key}> is not defined", self.spot)
@@ -184,10 +183,12 @@ class Exists(Expr):
     param: Parameter
 
     def evaluate(self, params: Params) -> float:
-        key = self.param.index(params)
+        key = self.param.key
         if isinstance(key, str):
-            return 1.0 if key in params else 0.0
-        return 0.0 if key is None else 1.0
+            return float(key in params)
+        if isinstance(key, Expr):
+            return float(parameter_index(key.evaluate(params)) is not None)
+        return 1.0  # a literal number was checked when read
 
     def __str__(self) -> str:
         return f"EXISTS[{self.param}]"

@@ -31,6 +31,8 @@ G_GROUPS = {
     **dict.fromkeys((70, 80), 15),
 }
 
+G_BY_VALUE = {code / 10: code for code in G_GROUPS}  # exact values, read without rounding
+
 _CYCLES = "canned cycles"
 UNSUPPORTED_G = {
     62: "G6.2 NURBS",
@@ -57,8 +59,10 @@ M_GROUPS = {
     **dict.fromkeys((62, 63, 64, 65, 66, 67, 68), 5),
     **dict.fromkeys((70, 71, 72, 73), 10),
     **dict.fromkeys(range(100, 200), 10),
+    98: 4, 99: 4,
 }
 UNSUPPORTED_M = {
+    98: "subroutine calls", 99: "subroutine returns",
     19: "spindle orientation", 61: "setting the tool number",
     **dict.fromkeys((50, 51, 52, 53), "override control"),
     **dict.fromkeys((62, 63, 64, 65, 66, 67, 68), "digital/analog I/O"),
@@ -66,6 +70,7 @@ UNSUPPORTED_M = {
     **dict.fromkeys(range(100, 200), "user M codes"),
 }
 MAX_M_CODES = 4
+INTEGER_TOLERANCE = 1e-4  # read_integer_value
 
 AXES = "XYZ"
 OTHER_AXES = "ABCUVW"
@@ -99,11 +104,13 @@ class Block:
     """One line's words, evaluated and sorted by modal group."""
 
     line: int
+    first_col: int = 1
     g: dict = field(default_factory=dict)  # group -> (code, col)
     m: dict = field(default_factory=dict)  # group -> (code, col)
     words: dict = field(default_factory=dict)  # letter -> (value, col)
     motion: int | None = None  # the motion this block performs (rs274ngc's motion_to_be)
-    first_col: int = 1
+    unsupported: BlockError | None = None  # the first unsupported code or word read
+    extra_axis: str | None = None  # an A B C U V W word, if any
 
     def has(self, letter: str) -> bool:
         return letter in self.words
@@ -121,19 +128,34 @@ class Block:
         return self.first_col if g is None else g[1]
 
 
+# letters any value of which may be stored without further reading checks
+PLAIN_LETTERS = frozenset("XYZIJKRPQ")
+# G codes that need no reading checks beyond their group being free
+PLAIN_G_GROUPS = {code: group for code, group in G_GROUPS.items()
+                  if code not in UNSUPPORTED_G and code != 800}
+
+
 def sort_words(block: Block, letter: str, value: float, col: int) -> None:
     """Place one evaluated word; rejects unknown codes and repeated words (read_items)."""
     if letter == "G":
-        code = round(value * 10.0)
-        group = G_GROUPS.get(code) if abs(value * 10.0 - code) < 1e-6 else None
+        code = G_BY_VALUE.get(value)
+        if code is None:
+            code = round(value * 10.0)
+            if abs(value * 10.0 - code) > 0.001:
+                raise BlockError(f"G code out of range: G{value:g}", col)
+        group = G_GROUPS.get(code)
         if group is None:
             raise BlockError(f"Unknown g code used: G{value:g}", col)
-        if group in block.g:
+        previous = block.g.get(group)
+        if previous is not None and code != 800 and previous[0] != 800:
             raise BlockError("Two g codes used from same modal group", col)
-        block.g[group] = (code, col)
+        if code != 800 or previous is None:  # G80 next to another motion is ignored
+            block.g[group] = (code, col)
+        if code in UNSUPPORTED_G and block.unsupported is None:
+            block.unsupported = unsupported(f"{UNSUPPORTED_G[code]} ({g_name(code)})", col)
     elif letter == "M":
         code = round(value)
-        if abs(value - code) > 1e-6:
+        if abs(value - code) > INTEGER_TOLERANCE:
             raise BlockError("Non integer value for integer", col)
         if code < 0:
             raise BlockError("Negative m code used", col)
@@ -144,40 +166,43 @@ def sort_words(block: Block, letter: str, value: float, col: int) -> None:
             raise BlockError(f"Unknown m code used: M{code}", col)
         if group in block.m:
             raise BlockError("Two m codes used from same modal group", col)
+        if len(block.m) == MAX_M_CODES:
+            raise BlockError("Too many m codes on line", col)
         block.m[group] = (code, col)
+        if code in UNSUPPORTED_M and block.unsupported is None:
+            block.unsupported = unsupported(f"{UNSUPPORTED_M[code]} (M{code})", col)
     else:
         if letter in block.words:
             raise BlockError(f"Multiple {letter.lower()} words on one line", col)
-        if value < 0.0 and letter in "FPST":
-            kind = {"F": "f word", "P": "p word", "S": "spindle speed", "T": "tool id"}[letter]
+        if value < 0.0 and letter in "FSTL":
+            kind = {"F": "f word", "S": "spindle speed", "T": "tool id", "L": "l word"}[letter]
             raise BlockError(f"Negative {kind} used", col)
+        if letter in "LH":
+            if abs(value - round(value)) > INTEGER_TOLERANCE:
+                raise BlockError("Non integer value for integer", col)
+            value = float(round(value))
         block.words[letter] = (value, col)
+        if letter in UNSUPPORTED_WORDS and block.unsupported is None:
+            block.unsupported = unsupported(f"{UNSUPPORTED_WORDS[letter]} ({letter})", col)
+        elif letter in OTHER_AXES and block.extra_axis is None:
+            block.extra_axis = letter
 
 
 def reject_unsupported(block: Block) -> None:
-    """Valid G-code this tool does not handle: a clean UnsupportedFeature, checked first."""
-    for code, col in block.g.values():
-        feature = UNSUPPORTED_G.get(code)
-        if feature:
-            raise unsupported(f"{feature} ({g_name(code)})", col)
-    for code, col in block.m.values():
-        feature = UNSUPPORTED_M.get(code)
-        if feature:
-            raise unsupported(f"{feature} (M{code})", col)
-    for letter, (_, col) in block.words.items():
-        if letter in UNSUPPORTED_WORDS:
-            raise unsupported(f"{UNSUPPORTED_WORDS[letter]} ({letter})", col)
-    mode0 = block.g.get(0, (None,))[0]
-    if mode0 not in (100, 920, 520):  # offsets of extra axes are accepted and ignored
-        for letter in OTHER_AXES:
-            if letter in block.words:
-                raise unsupported(f"rotary/extra axis words ({letter})", block.col(letter))
+    """Valid G-code this tool does not handle: a clean UnsupportedFeature, checked first.
+    Offsets for extra axes (G10, G92, G52) are accepted and ignored."""
+    if block.unsupported is not None:
+        raise block.unsupported
+    if block.extra_axis is not None and block.g.get(0, (None,))[0] not in (100, 920, 520):
+        letter = block.extra_axis
+        raise unsupported(f"rotary/extra axis words ({letter})", block.col(letter))
 
 
 def decide_motion(block: Block, motion_mode: int | None) -> None:
-    """Which motion the block performs, and the axis-word rules (enhance_block)."""
+    """Which motion the block performs, and the axis-word rules (enhance_block); a modal
+    continuation of an unsupported motion (say, G81 drilling) is unsupported too."""
     words = block.words
-    has_axes = any(a in words for a in AXES + OTHER_AXES)
+    has_axes = "X" in words or "Y" in words or "Z" in words or block.extra_axis is not None
     mode0 = block.g.get(0, (None,))[0]
     covets = mode0 in AXIS_COVETING
     mode1 = block.g.get(1)
@@ -204,6 +229,9 @@ def decide_motion(block: Block, motion_mode: int | None) -> None:
         block.motion = motion_mode
     elif any(k in words for k in "IJK") and motion_mode in (20, 30):
         block.motion = motion_mode
+    feature = UNSUPPORTED_G.get(block.motion)
+    if feature:
+        raise unsupported(f"{feature} ({g_name(block.motion)})", block.g_col(1))
 
 
 def check_g_codes(block: Block, distance_incremental: bool) -> None:
@@ -216,6 +244,8 @@ def check_g_codes(block: Block, distance_incremental: bool) -> None:
     if code == 40:
         if not block.has("P"):
             raise BlockError("Dwell time missing with g4", col)
+        if block.value("P") < 0.0:
+            raise BlockError("Negative p word used", block.col("P"))
         if motion in (20, 30):
             raise BlockError("G4 not allowed with G2 or G3 because they both use P", col)
     elif code == 100:
@@ -230,7 +260,8 @@ def check_g_codes(block: Block, distance_incremental: bool) -> None:
             raise BlockError(f"P value out of range (0-9) with G10 L{int(l_value)}", block.col("P"))
     elif code == 53:
         if block.g.get(1, (None,))[0] not in (None, 52):
-            raise BlockError("Between G5.2 and G5.3 codes, only additional G5.2 codes are allowed.", col)
+            raise BlockError("Between G5.2 and G5.3 codes, only additional G5.2 codes are "
+                             "allowed.", col)
     elif code == 530:
         if motion not in (0, 10):
             raise BlockError("Must use g0 or g1 with g53", col)
@@ -239,9 +270,14 @@ def check_g_codes(block: Block, distance_incremental: bool) -> None:
             raise BlockError("Cannot use g53 incremental", col)
 
 
+CHECKED_LETTERS = frozenset("DHIJKLPQR")
+
+
 def check_other_codes(block: Block) -> None:
     """Which G code may use each non-axis word (check_other_codes)."""
     words = block.words
+    if CHECKED_LETTERS.isdisjoint(words) and 14 not in block.g:
+        return
     motion = block.motion
     mode0 = block.g.get(0, (None,))[0]
     g7 = block.g.get(7, (None,))[0]
@@ -254,7 +290,8 @@ def check_other_codes(block: Block) -> None:
     for letter, extra in (("I", (50, 51)), ("J", (50, 51)), ("K", (330, 331))):
         if letter in words and motion not in (20, 30, 760, 870, *extra) and \
                 (letter == "K" or mode0 != 100):
-            uses = {"I": "G2, G3, G5, G5.1, G10, G76, or G87", "J": "G2, G3, G5, G5.1, G10, G76 or G87",
+            uses = {"I": "G2, G3, G5, G5.1, G10, G76, or G87",
+                    "J": "G2, G3, G5, G5.1, G10, G76 or G87",
                     "K": "G2, G3, G33, G33.1, G76, or G87"}[letter]
             raise BlockError(f"{letter} word with no {uses} to use it", block.col(letter))
     if "L" in words and not (810 <= (motion or 0) <= 890) and motion not in (760, 52, 730) \
@@ -262,7 +299,8 @@ def check_other_codes(block: Block) -> None:
         raise BlockError("L word with no G10, cutter compensation, canned cycle, digital/analog "
                          "input, or NURBS code", block.col("L"))
     if "P" in words:
-        if mode0 not in (100, 40) and g13 != 640 and motion not in (760, 820, 860, 880, 890, 50, 52, 20, 30):
+        if mode0 not in (100, 40) and g13 != 640 and \
+                motion not in (760, 820, 860, 880, 890, 50, 52, 20, 30):
             raise BlockError("P word with no G2 G3 G4 G10 G64 G5 G5.2 G76 G82 G86 G88 G89"
                              " or M50 M51 M52 M53 M62 M63 M64 M65 M66 or user M code to use it",
                              block.col("P"))

@@ -16,17 +16,17 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from lark import Lark, Token, UnexpectedInput, UnexpectedToken
+from lark import Lark, Token, UnexpectedCharacters, UnexpectedToken
 from lark.exceptions import VisitError
 from lark.visitors import Transformer_NonRecursive
 
 from gcodetraj.errors import GcodeSyntaxError, SourceSpot
 from gcodetraj.gcode.expr import (
+    MAX_PARAMETER,
     Atan,
     Binary,
     Exists,
     Expr,
-    MAX_PARAMETER,
     Function,
     Negate,
     Parameter,
@@ -82,11 +82,9 @@ def parse_program(text: str, filename: str) -> ParsedProgram:
     errors: list[GcodeSyntaxError] = []
     fast = _fast_reader()
     with _gc_paused():
-        for number, line in enumerate(text.split("\n"), start=1):
-            if line.endswith("\r"):
-                line = line[:-1]
-            if not line.strip(BLANKS):
-                continue
+        for number, line in enumerate(text.replace("\r\n", "\n").split("\n"), start=1):
+            if not line or (line[0] in BLANKS and not line.strip(BLANKS)):
+                continue  # blank
             try:
                 block = fast(line, number) or parse_line(line, number, filename)
             except GcodeSyntaxError as e:
@@ -100,8 +98,9 @@ def parse_program(text: str, filename: str) -> ParsedProgram:
 
 @contextlib.contextmanager
 def _gc_paused():
-    """Building ~5 objects a line makes the cyclic collector rescan the growing block
-    list over and over (half the parse time); none of these objects form cycles."""
+    """Building ~5 objects a line makes the cyclic collector rescan the growing block list
+    over and over (half the parse time). Blocks form no cycles; any other garbage is
+    collected when the collector resumes."""
     was_enabled = gc.isenabled()
     gc.disable()
     try:
@@ -120,8 +119,8 @@ def parse_line(text: str, line: int, filename: str) -> RawBlock:
         )
     # Errors are raised outside the except clauses, so that they carry no lark context.
     try:
-        tree = grammar().parse(text)
-    except UnexpectedInput as e:
+        tree = _grammar().parse(text)
+    except (UnexpectedCharacters, UnexpectedToken) as e:
         col, message = _explain(e, text)
     else:
         try:
@@ -134,11 +133,15 @@ def parse_line(text: str, line: int, filename: str) -> RawBlock:
 
 def build_grammar(strict: bool = False) -> Lark:
     """A new LALR parser for one line. strict=True also proves the grammar has no
-    terminal collisions or conflicts (it needs the interegular package)."""
+    terminal collisions or conflicts (it needs the interegular package).
+
+    Positions come from the tokens, so rules carry none: propagate_positions=True would
+    make every lark parse 1.8 times slower for nothing.
+    """
     return Lark(
         _grammar_text(),
         parser="lalr",
-        propagate_positions=True,
+        propagate_positions=False,
         maybe_placeholders=True,
         strict=strict,
         g_regex_flags=re.ASCII,  # case folding must not map 'ſ' to 's'
@@ -146,7 +149,7 @@ def build_grammar(strict: bool = False) -> Lark:
 
 
 @functools.cache
-def grammar() -> Lark:
+def _grammar() -> Lark:
     return build_grammar()
 
 
@@ -159,11 +162,15 @@ def _grammar_text() -> str:
     return checkout.read_text(encoding="utf-8")
 
 
+def _unblank(text: str) -> str:
+    return text.replace(" ", "").replace("\t", "").replace("\r", "")
+
+
 def _to_float(text: str) -> float:
     try:
         return float(text)
     except ValueError:  # blanks inside the number
-        return float(text.replace(" ", "").replace("\t", "").replace("\r", ""))
+        return float(_unblank(text))
 
 
 # ---------------------------------------------------------------------------- fast path
@@ -173,7 +180,7 @@ def _to_float(text: str) -> float:
 def _fast_reader():
     """A reader for lines of plain numeric words, comments, optional '/' and N, built
     from the grammar's terminals. It returns None for any other line."""
-    t = {name: grammar().get_terminal(name).pattern.to_regexp() for name in (
+    t = {name: _grammar().get_terminal(name).pattern.to_regexp() for name in (
         "WS", "SLASH", "N_LETTER", "LINE_NUMBER", "LETTER", "PLUS", "MINUS", "NUMBER",
         "COMMENT", "SEMI_COMMENT")}
     ws = f"(?:{t['WS']})?"
@@ -239,7 +246,10 @@ class _BlockBuilder(Transformer_NonRecursive):
 
     def NAME(self, token: Token) -> str:
         # LinuxCNC drops blanks and folds case outside comments, names included.
-        return "".join(token[1:-1].split()).lower()
+        name = _unblank(token[1:-1]).lower()
+        if not name:
+            raise GcodeSyntaxError("a name between < > must not be blank", self._spot(token))
+        return name
 
     def percent_line(self, _children) -> RawBlock:
         return RawBlock(self.line, self.text, percent=True)
@@ -330,24 +340,24 @@ class _BlockBuilder(Transformer_NonRecursive):
 
 # ---------------------------------------------------------------------------- messages
 
-_WORD_LETTER = re.compile(r"[A-MP-Za-mp-z@^]")
 _O_COMMANDS = ("sub, endsub, call, do, while, endwhile, repeat, endrepeat, if, elseif, else, "
                "endif, break, continue, return")
 
 
-def _explain(e: UnexpectedInput, text: str) -> tuple[int, str]:
+def _explain(e: UnexpectedCharacters | UnexpectedToken, text: str) -> tuple[int, str]:
     """Column and message for a lark error, in the words of a G-code programmer."""
     if isinstance(e, UnexpectedToken):
         expected = set(e.expected)
         if e.token.type == "$END":
             col, found = len(text.rstrip(BLANKS)) + 1, ""
         else:
-            col, found = e.token.column, str(e.token)
+            col, found = e.token.column, str(e.token).rstrip(BLANKS)
     else:
         expected = set(e.allowed or ())
         col, found = e.column, text[e.column - 1]
     expected = {"$END" if name == "<END-OF-FILE>" else name for name in expected}
-    after = _previous_token(e) or text[: col - 1].rstrip(BLANKS)[-1:]
+    last = _last_token(e)
+    after = str(last) if last is not None else text[: col - 1].rstrip(BLANKS)[-1:]
     what = _show(found)
 
     if found == "(":  # no comment could be read here
@@ -363,10 +373,10 @@ def _explain(e: UnexpectedInput, text: str) -> tuple[int, str]:
     if "O_COMMAND" in expected:
         return col, f"expected an O-word command ({_O_COMMANDS}), found {what}"
     if "NAME" in expected:
-        owner = "an O-word" if after in ("o", "O") else "a parameter"
+        owner = "an O-word" if last is not None and last.type == "O_LETTER" else "a parameter"
         return col, f"expected {owner} number or <name> after '{after}', found {what}"
     if "NUMBER" in expected:
-        if _WORD_LETTER.fullmatch(after):
+        if last is not None and last.type == "LETTER":
             return col, f"expected a number after '{after.upper()}', found {what}"
         return col, f"expected a value after '{after}', found {what}"
     if "EQUAL" in expected:
@@ -383,16 +393,18 @@ def _explain(e: UnexpectedInput, text: str) -> tuple[int, str]:
         return col, f"only [arguments] and comments may follow an O-word command, found {what}"
     if "LSQB" in expected:
         return col, f"expected '[' after '{after}', found {what}"
+    if "HASH" in expected:
+        return col, f"expected a parameter such as #<name> after '{after}', found {what}"
     if expected == {"$END"}:
         return col, f"'%' must be alone on its line, found {what}"
     return col, f"unexpected {what}"
 
 
-def _previous_token(e: UnexpectedInput) -> str:
-    """The text of the last token read before the error, if it was a token."""
+def _last_token(e: UnexpectedCharacters | UnexpectedToken) -> Token | None:
+    """The token read just before the error, if the parser still holds it as a token."""
     stack = getattr(e.state, "value_stack", None)
     last = stack[-1] if stack else None
-    return str(last) if isinstance(last, Token) else ""
+    return last if isinstance(last, Token) else None
 
 
 def _unexpected_item(found: str) -> str:
@@ -414,7 +426,5 @@ def _show(found: str) -> str:
         return "end of line"
     c = found[0]
     if len(found) == 1 and not (c.isascii() and c.isprintable()):
-        if c == "\ufffd":
-            return "an undecodable byte (U+FFFD)"
-        return f"character U+{ord(c):04X}"
+        return "U+FFFD (an undecodable byte)" if c == "\ufffd" else f"U+{ord(c):04X}"
     return repr(found if len(found) <= 20 else found[:20] + "...")

@@ -9,7 +9,8 @@ from __future__ import annotations
 from gcodetraj.gcode.modal import BlockError, unsupported
 from gcodetraj.geometry.arc import PLANE_AXES
 from gcodetraj.geometry.base import PathControl
-from gcodetraj.geometry.spline import Spline, uniform_clamped_knots
+from gcodetraj.geometry.spline import Spline
+from gcodetraj.spline.bspline import clamped_knots
 
 PLANE_WORDS = {"G17": ("X", "Y"), "G18": ("Z", "X"), "G19": ("Y", "Z")}
 
@@ -63,7 +64,7 @@ class NurbsBlock:
                              f"order L = {self.order}", col)
         degree = self.order - 1
         return Spline(self.points, degree, self.line, feed, control,
-                      knots=uniform_clamped_knots(degree, n), weights=self.weights)
+                      knots=clamped_knots(degree, n), weights=self.weights)
 
 
 def nurbs_words(block, plane: str, have_points: bool, col: int) -> tuple[bool, float]:
@@ -71,13 +72,16 @@ def nurbs_words(block, plane: str, have_points: bool, col: int) -> tuple[bool, f
     first, second = PLANE_WORDS[plane]
     has_a, has_b = block.has(first), block.has(second)
     if has_a != has_b:
-        raise BlockError(f"You must specify both {first} and {second} coordinates for Control Points", col)
+        raise BlockError(f"You must specify both {first} and {second} coordinates for Control "
+                         "Points", col)
     p = block.value("P", -1.0)
     if not has_a and p > 0 and have_points:
-        raise BlockError(f"Can specify P without {first} and {second} only for the first control point", col)
+        raise BlockError(f"Can specify P without {first} and {second} only for the first "
+                         "control point", col)
     if p <= 0 and (have_points or has_a):
         raise BlockError("Must specify positive weight P for every Control Point", block.col("P"))
     normal = "XYZ"[PLANE_AXES[plane][2]]
     if block.has(normal):
-        raise unsupported(f"out-of-plane motion in a G5.2 NURBS block ({normal})", block.col(normal))
+        raise unsupported(f"out-of-plane motion in a G5.2 NURBS block ({normal})",
+                          block.col(normal))
     return has_a, p

@@ -162,8 +162,9 @@ class Arc(Segment):
         for k in (1, 2, 3):
             for r in radii:
                 a, b = _derivative_coefficients(k, r, self.dr, self.sweep)
-                out[k - 1, ia] = max(out[k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi))
-                out[k - 1, ib] = max(out[k - 1, ib], _harmonic_max(b, a, t_lo, t_hi))
+                amp = math.hypot(a, b) * _BOUND_MARGIN  # rounding of at(), at full amplitude
+                out[k - 1, ia] = max(out[k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi) + amp)
+                out[k - 1, ib] = max(out[k - 1, ib], _harmonic_max(b, a, t_lo, t_hi) + amp)
         out[0, n] = abs(self.h)
         return out * (1.0 + _BOUND_MARGIN)
 
@@ -213,7 +214,8 @@ class Arc(Segment):
         if abs(self.sweep) >= TWO_PI:
             return on_arc
         rel = ((np.arctan2(qb, qa) - self.t0) * math.copysign(1.0, self.sweep)) % TWO_PI
-        ends = np.minimum(np.linalg.norm(p - self._p0, axis=1), np.linalg.norm(p - self._p1, axis=1))
+        ends = np.minimum(np.linalg.norm(p - self._p0, axis=1),
+                          np.linalg.norm(p - self._p1, axis=1))
         return np.where(rel <= abs(self.sweep), on_arc, ends)
 
     def to_json(self) -> dict:

@@ -1,4 +1,4 @@
-"""Bezier pieces: Bernstein basis, de Casteljau subdivision, hodographs, B-spline splitting.
+"""Bezier pieces: Bernstein basis, de Casteljau subdivision, hodographs.
 
 Control points are arrays of shape (degree + 1, dim); rational curves pass homogeneous
 points (w x, w y, w z, w) and every operation here is linear in them.
@@ -42,36 +42,3 @@ def hodograph(ctrl: np.ndarray, order: int) -> np.ndarray:
     if order > degree:
         return np.zeros((1,) + np.shape(ctrl)[1:])
     return perm(degree, order) * np.diff(ctrl, n=order, axis=0)
-
-
-def _insert_knot(ctrl: np.ndarray, knots: np.ndarray, degree: int, x: float):
-    """Boehm insertion of one knot x."""
-    k = int(np.searchsorted(knots, x, side="right")) - 1
-    s = int(np.count_nonzero(knots == x))
-    out = np.empty((len(ctrl) + 1,) + ctrl.shape[1:])
-    for i in range(len(out)):
-        if i <= k - degree:
-            out[i] = ctrl[i]
-        elif i >= k - s + 1:
-            out[i] = ctrl[i - 1]
-        else:
-            a = (x - knots[i]) / (knots[i + degree] - knots[i])
-            out[i] = (1.0 - a) * ctrl[i - 1] + a * ctrl[i]
-    return out, np.insert(knots, k + 1, x)
-
-
-def bspline_to_bezier(ctrl: np.ndarray, degree: int, knots: np.ndarray):
-    """Split a clamped B-spline into Bezier pieces.
-
-    Returns ``breaks`` (the distinct knots, shape (m + 1,)) and ``pieces`` of shape
-    (m, degree + 1, dim): piece j covers [breaks[j], breaks[j + 1]].
-    """
-    ctrl = np.asarray(ctrl, dtype=float)
-    knots = np.asarray(knots, dtype=float)
-    breaks = np.unique(knots)
-    for x in breaks[1:-1]:
-        for _ in range(degree - int(np.count_nonzero(knots == x))):
-            ctrl, knots = _insert_knot(ctrl, knots, degree, x)
-    m = len(breaks) - 1
-    pieces = np.stack([ctrl[j * degree : j * degree + degree + 1] for j in range(m)])
-    return breaks, pieces

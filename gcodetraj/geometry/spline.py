@@ -13,9 +13,11 @@ import numpy as np
 from gcodetraj.errors import ConfigError
 from gcodetraj.geometry import bezier, numeric
 from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+from gcodetraj.spline.bspline import bezier_pieces
 
 _BOUND_MARGIN = 1e-12  # relative slack so rounding in at() never exceeds a bound
 _MAX_SPLIT_DEPTH = 60
+_RATIONAL_SPLITS = 8  # sub-intervals per piece for the derivative bounds of a rational curve
 
 
 def _project(hom: np.ndarray) -> np.ndarray:
@@ -43,7 +45,8 @@ class Spline(Segment):
         knots = np.array(knots, dtype=float)
         w = np.ones(n) if weights is None else np.array(weights, dtype=float)
         if len(knots) != n + degree + 1 or len(w) != n or degree < 1:
-            raise ValueError(f"{n} control points, degree {degree} and {len(knots)} knots do not fit")
+            raise ValueError(f"{n} control points, degree {degree} and {len(knots)} knots "
+                             "do not fit")
         if np.any(w <= 0.0):
             raise ValueError("spline weights must be positive")
         self._ctrl = pts
@@ -54,8 +57,8 @@ class Spline(Segment):
         self.feed = feed
         self.control = control
         self.rational = bool(np.ptp(w) > 0.0)
-        self._breaks, self._pieces = bezier.bspline_to_bezier(
-            np.column_stack([pts * w[:, None], w]), degree, knots)
+        self._breaks = np.unique(knots)
+        self._pieces = bezier_pieces(np.column_stack([pts * w[:, None], w]), knots, degree)
         self._hodographs = [None] + [
             np.stack([bezier.hodograph(p, k) for p in self._pieces]) for k in (1, 2, 3)]
         self._table = None
@@ -138,23 +141,35 @@ class Spline(Segment):
         first = int(np.clip(np.searchsorted(br, u0, side="right") - 1, 0, len(br) - 2))
         last = int(np.clip(np.searchsorted(br, u1, side="left") - 1, 0, len(br) - 2))
         out = np.zeros((3, 3))
+        slack = np.zeros((3, 3))
         for j in range(first, last + 1):
             a, b = br[j], br[j + 1]
             t0, t1 = max(0.0, (u0 - a) / (b - a)), min(1.0, (u1 - a) / (b - a))
             if t1 <= t0:
                 continue
-            hom = bezier.restrict(self._pieces[j], t0, t1)
-            out = np.maximum(out, self._piece_bounds(hom, (t1 - t0) * (b - a)))
-        return out * (1.0 + _BOUND_MARGIN)
+            # the rational bound loosens with the interval: take it on a few sub-intervals
+            cuts = np.linspace(t0, t1, _RATIONAL_SPLITS + 1) if self.rational else (t0, t1)
+            for c0, c1 in zip(cuts[:-1], cuts[1:]):
+                out = np.maximum(out, self._piece_bounds(j, c0, c1))
+            for k in (1, 2, 3):  # rounding of the de Casteljau steps, at the piece's scale
+                scale = np.abs(self._hodographs[k][j]).max() / (b - a) ** k / self._w.min()
+                slack[k - 1] = np.maximum(slack[k - 1], 1e-13 * scale)
+        return out * (1.0 + _BOUND_MARGIN) + slack
 
-    def _piece_bounds(self, hom: np.ndarray, width: float) -> np.ndarray:
+    def _piece_bounds(self, j: int, t0: float, t1: float) -> np.ndarray:
+        """Bounds on [t0, t1] of Bezier piece j. Derivative coefficients are restricted from
+        the piece's own hodographs (not differenced after restriction, which would cancel)."""
+        width = self._breaks[j + 1] - self._breaks[j]
+        hom = bezier.restrict(self._pieces[j], t0, t1)
         w = hom[:, 3]
         pts = hom[:, :3] / w[:, None]
         centre = 0.5 * (pts.max(axis=0) + pts.min(axis=0))
         half = 0.5 * (pts.max(axis=0) - pts.min(axis=0))
-        shifted = hom[:, :3] - w[:, None] * centre
-        nk = [np.abs(bezier.hodograph(shifted, k)).max(axis=0) / width**k for k in (1, 2, 3)]
-        wk = [float(np.abs(bezier.hodograph(w, k)).max()) / width**k for k in (1, 2, 3)]
+        nk, wk = [], []
+        for k in (1, 2, 3):
+            d = bezier.restrict(self._hodographs[k][j], t0, t1) / width**k
+            nk.append(np.abs(d[:, :3] - d[:, 3:] * centre).max(axis=0))
+            wk.append(float(np.abs(d[:, 3]).max()))
         w_min = float(w.min())
         b1 = (nk[0] + half * wk[0]) / w_min
         b2 = (nk[1] + 2.0 * b1 * wk[0] + half * wk[1]) / w_min
@@ -211,10 +226,4 @@ class Spline(Segment):
     def __repr__(self) -> str:
         return (f"Spline(degree {self.degree}, line {self.line}, {len(self._ctrl)} control points, "
                 f"{self.start.tolist()} -> {self.end.tolist()})")
-
-
-def uniform_clamped_knots(degree: int, n_ctrl: int) -> np.ndarray:
-    """Clamped knots with uniform interior knots on [0, 1] (LinuxCNC's G5.2 convention)."""
-    inner = n_ctrl - degree - 1
-    return np.r_[np.zeros(degree + 1), np.arange(1, inner + 1) / (inner + 1), np.ones(degree + 1)]
 

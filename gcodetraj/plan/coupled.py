@@ -21,7 +21,7 @@ from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
 from gcodetraj.plan import reference
 from gcodetraj.plan.pieces import Piece, build_pieces
-from gcodetraj.plan.window import PlannedPiece, State, operators, start_points, window_qp
+from gcodetraj.plan.window import PlannedPiece, State, operators, start_points, window_lp
 from gcodetraj.spline.bspline import basis_matrix, clamped_knots
 from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 
@@ -29,13 +29,14 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 LADDER = (0.0, 0.35, 0.7)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
 EXACT_SLACK = 1e-9  # relative slack of the exact post-solve check (float rounding only)
+MIN_CONTROL = 6  # fewest control points a piece gets: enough to start and stop at rest
 
 
 @dataclass
 class PlanStats:
     pieces: int = 0
     windows: int = 0
-    qp_solves: int = 0
+    lp_solves: int = 0
     fallbacks: list = field(default_factory=list)  # {"line": .., "reason": ..}
     wall_s: float = 0.0
 
@@ -49,6 +50,10 @@ class PlanResult:
 class _Limits:
     def __init__(self, config: MachineConfig):
         self.v, self.a, self.j = config.limits.arrays()
+
+    def feed_limits(self, p: Piece) -> bool:
+        """Whether F can bind: below the largest speed the per-axis limits allow."""
+        return p.feed < float(np.linalg.norm(self.v))
 
     def caps(self, p: Piece) -> tuple[float, float, float]:
         d = p.direction
@@ -68,9 +73,9 @@ def rest_to_rest(p: Piece, n: int, lim: _Limits) -> PlannedPiece:
     return PlannedPiece(ctrl, float(max(need)) * (1.0 + 1e-9))
 
 
-def _exact_ok(pp: PlannedPiece, p: Piece, lim: _Limits, n: int) -> bool:
+def _exact_ok(pp: PlannedPiece, p: Piece, lim: _Limits) -> bool:
     """The hull guarantee checked with the true limits, the tube and the feed cap."""
-    d1, d2, d3 = operators(n)
+    d1, d2, d3 = operators(len(pp.ctrl))
     T = pp.duration
     c = pp.ctrl
     tight = 1.0 + EXACT_SLACK
@@ -88,17 +93,17 @@ def _exact_ok(pp: PlannedPiece, p: Piece, lim: _Limits, n: int) -> bool:
                 and np.all(along <= p.length + slack))
 
 
-def _end_state(pp: PlannedPiece, n: int) -> State:
-    d1, d2, _ = operators(n)
+def _end_state(pp: PlannedPiece) -> State:
+    d1, d2, _ = operators(len(pp.ctrl))
     T = pp.duration
     return State(pp.ctrl[-1].copy(), d1[-1] @ pp.ctrl / T, d2[-1] @ pp.ctrl / (T * T))
 
 
-def _line_marks(pp: PlannedPiece, p: Piece, n: int) -> tuple[tuple[float, int], ...]:
+def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
     if len(p.marks) == 1:
         return ((0.0, p.marks[0][1]),)
     tau = np.linspace(0.0, 1.0, 257)
-    along = (basis_matrix(clamped_knots(3, n), 3, tau) @ pp.ctrl - p.a) @ p.direction
+    along = (basis_matrix(clamped_knots(3, len(pp.ctrl)), 3, tau) @ pp.ctrl - p.a) @ p.direction
     marks = [(0.0, p.marks[0][1])]
     for dist, line in p.marks[1:]:
         hit = np.nonzero(along >= dist)[0]
@@ -109,10 +114,13 @@ def _line_marks(pp: PlannedPiece, p: Piece, n: int) -> tuple[tuple[float, int], 
 class _Horizon:
     def __init__(self, pieces: list[Piece], config: MachineConfig):
         self.pieces = pieces
-        self.n = config.planner.control_points
         self.max_window = config.planner.max_window
         self.lim = _Limits(config)
         self.caps = [self.lim.caps(p) for p in pieces]
+        # Control points grow with the length over which the jerk can reshape the motion.
+        scale = float(np.min(self.lim.v) * np.min(self.lim.a) / np.min(self.lim.j))
+        most = config.planner.control_points
+        self.ns = [int(np.clip(MIN_CONTROL + round(2 * p.length / scale), MIN_CONTROL, most)) for p in pieces]
 
     def window_end(self, k: int, at_least: int) -> int:
         """Index after the window's last piece: covers the stopping distance, ends at a stop."""
@@ -148,7 +156,6 @@ def plan_coupled(program: Program, config: MachineConfig) -> PlanResult:
     pieces = build_pieces(program, config.planner)
     stats = PlanStats(pieces=len(pieces))
     hz = _Horizon(pieces, config)
-    n = hz.n
     state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
     if pieces:
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
@@ -159,19 +166,20 @@ def plan_coupled(program: Program, config: MachineConfig) -> PlanResult:
         end = hz.window_end(k, len(tail))
         ks = range(k, end)
         win = pieces[k:end]
-        safe = tail + [rest_to_rest(p, n, hz.lim) for p in win[len(tail):]]
+        ns = tuple(hz.ns[k:end])
+        safe = tail + [rest_to_rest(p, m, hz.lim) for p, m in zip(win[len(tail):], ns[len(tail):])]
         t_safe = np.array([s.duration for s in safe])
         t_ref = np.minimum(hz.reference_durations(win, ks, float(np.linalg.norm(state.v))), t_safe)
         if tail:  # the committed state fixes the first points; only the tail's duration fits them
             t_ref[0] = t_safe[0]
         stops = [False] * len(win)
         chosen = None
-        qp = window_qp(len(win), n)
+        lp = window_lp(ns, tuple(hz.lim.feed_limits(p) for p in win))
         stats.windows += 1
         for lam in LADDER:
-            stats.qp_solves += 1
-            sol = qp.solve(win, (1 - lam) * t_ref + lam * t_safe, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops)
-            if sol is not None and all(_exact_ok(s, p, hz.lim, n) for s, p in zip(sol, win)):
+            stats.lp_solves += 1
+            sol = lp.solve(win, (1 - lam) * t_ref + lam * t_safe, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops)
+            if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)):
                 chosen = sol
                 break
         if chosen is None:
@@ -179,14 +187,14 @@ def plan_coupled(program: Program, config: MachineConfig) -> PlanResult:
             stats.fallbacks.append({"line": win[0].marks[0][1], "reason": "no window solve met the limits; continued the safe plan"})
         head = chosen[0]
         ctrl = head.ctrl.copy()
-        ctrl[:3] = start_points(state, head.duration, n)
+        ctrl[:3] = start_points(state, head.duration, len(ctrl))
         head = PlannedPiece(ctrl, head.duration)
-        if not _exact_ok(head, win[0], hz.lim, n):
+        if not _exact_ok(head, win[0], hz.lim):
             line = win[0].marks[0][1]
             raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
                                   SourceSpot(program.file, line))
-        out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0], n)))
-        state = _end_state(head, n)
+        out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0])))
+        state = _end_state(head)
         if win[0].stop_after:
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
             if win[0].dwell_after > 0:

@@ -1,15 +1,16 @@
-"""One rolling-horizon window with fixed piece durations: a convex QP in the control points.
+"""One rolling-horizon window with fixed piece durations: a linear program in the control points.
 
 With the durations fixed every constraint is linear in the control points:
 - each piece is a clamped cubic B-spline in normalised time whose control points stay in the
   piece's tube (an octagon inscribed in the tube's circle, and 0..L along the chord);
 - per-axis hull limits on the derivative control points (|c_v| <= v T, |c_a| <= a T^2,
   |c_j| <= j T^3) hold the limits for all t;
-- the feed cap ||c_v|| <= F T is a polygon inscribed in the speed circle;
+- the feed cap ||c_v|| <= F T is a polygon inscribed in the speed circle, where the axis
+  limits do not imply it already;
 - consecutive pieces share their junction point and join with equal velocity and acceleration;
 - the window starts in the committed state and ends at rest at its last chord end.
-The objective is the jerk energy. The QP is built once per window size and called with new
-numbers (HiGHS through casadi.conic).
+It is a feasibility LP (the time is in the durations, searched outside): HiGHS through
+casadi.conic, built once per window size and called with new numbers.
 """
 
 from __future__ import annotations
@@ -28,8 +29,16 @@ DEGREE = 3
 # Solve against slightly tightened limits so that solver tolerances never cross the true ones.
 LIMIT_MARGIN = 1e-6
 OCTAGON = math.cos(math.pi / 8)
-# Feed polygon: vertices on the speed circle at these angles from the chord (dense near 0).
-FEED_ANGLES = np.deg2rad([0, 3, 8, 16, 30, 50, 75, 105, 140, 180])
+# Rows are scaled here, so HiGHS's own scaling only slows it down. An iteration cap (not a time
+# limit, which would make output machine-dependent) ends the rare hard solves; they count as
+# failed and the duration search moves on.
+HIGHS_OPTIONS = {"output_flag": False, "threads": 1, "simplex_scale_strategy": 0,
+                 "simplex_iteration_limit": 1000}
+# A junction point within JUNCTION*r along and across the chord end is within r of the vertex,
+# so the programmed corner is never cut by more than the tolerance.
+JUNCTION = math.sqrt(0.5)
+# Feed polygon in the turning plane: vertices on the speed circle at these angles from the chord.
+FEED_ANGLES = np.deg2rad([0, 4, 12, 30, 60, 100, 140, 180])
 FEED_OUT_OF_PLANE = 0.05  # share of F allowed across the turning plane
 
 
@@ -55,7 +64,7 @@ def operators(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _feed_facets() -> tuple[np.ndarray, np.ndarray]:
-    """Facets (cos, sin) and offsets of the polygon inscribed in the unit circle."""
+    """Facet normals (cos, sin) and offsets of the polygon inscribed in the unit circle."""
     ang = np.concatenate([FEED_ANGLES, -FEED_ANGLES[1:-1][::-1]])
     ang = np.sort(np.mod(ang, 2 * np.pi))
     nxt = np.roll(ang, -1)
@@ -87,167 +96,124 @@ def frames(pieces: list[Piece]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray
     return out
 
 
-class WindowQP:
-    """The QP of a window of ``w`` pieces with ``n`` control points each."""
+class WindowLP:
+    """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows."""
 
-    def __init__(self, w: int, n: int):
-        self.w, self.n = w, n
-        self.d1, self.d2, self.d3 = operators(n)
-        self.npts = w * (n - 1) + 1
-        self.nx = 3 * self.npts
-        rows, cols = self._template()
-        self.nrows = int(rows.max()) + 1
-        self.a_key, self.a_inv, a_sp = self._pattern(rows, cols, self.nrows, self.nx)
-        hr, hc = self._hessian_template()
-        self.h_key, self.h_inv, h_sp = self._pattern(hr, hc, self.nx, self.nx)
+    def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...]):
+        self.ns, self.feeds, self.w = ns, feeds, len(ns)
+        self.first = np.concatenate([[0], np.cumsum(np.array(ns) - 1)])  # first point of each piece
+        self.nx = 3 * (int(self.first[-1]) + 1)
+        rows, cols = [], []
+        base = 0
+        for kind, k, count, idx in self._blocks():
+            r, c = self._block_pattern(kind, k, idx)
+            rows.append(r + base)
+            cols.append(c)
+            base += count
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        # merged (row, col) entries in column-major order, as casadi stores nonzeros
+        key = cols.astype(np.int64) * base + rows
+        uniq, self.a_inv = np.unique(key, return_inverse=True)
+        self.a_nnz = len(uniq)
+        sp = ca.Sparsity.triplet(base, self.nx, (uniq % base).tolist(), (uniq // base).tolist())
         self.solver = ca.conic(
-            "window", "highs", {"h": h_sp, "a": a_sp},
-            {"error_on_fail": False, "highs": {"output_flag": False, "threads": 1}},
+            "window", "highs", {"h": ca.Sparsity(self.nx, self.nx), "a": sp},
+            {"error_on_fail": False, "highs": HIGHS_OPTIONS},
         )
 
-    # -- index helpers -------------------------------------------------------------------
-    def point(self, k: int, i: int) -> int:
-        return k * (self.n - 1) + i
-
-    def var(self, k: int, i, axis) -> np.ndarray:
-        return 3 * (k * (self.n - 1) + np.asarray(i)) + np.asarray(axis)
-
-    @staticmethod
-    def _pattern(rows, cols, nrows, ncols):
-        """Merged (row, col) entries in column-major order, as casadi stores nonzeros."""
-        key = cols.astype(np.int64) * nrows + rows
-        uniq, inv = np.unique(key, return_inverse=True)
-        sp = ca.Sparsity.triplet(nrows, ncols, (uniq % nrows).tolist(), (uniq // nrows).tolist())
-        return uniq, inv, sp
+    def points(self, k: int) -> np.ndarray:
+        """Variable indices of piece k's control points; shape (n_k, 3)."""
+        pts = self.first[k] + np.arange(self.ns[k])
+        return 3 * pts[:, None] + np.arange(3)
 
     # -- structure -------------------------------------------------------------------------
     def _blocks(self):
         """Yield (kind, k, row_count, var_index_matrix) in a fixed order; shared by template and values."""
-        n = self.n
-        pts = np.arange(n)
-        for k in range(self.w):
-            idx = np.stack([self.var(k, pts, ax) for ax in range(3)], axis=1)  # (n, 3)
+        for k, n in enumerate(self.ns):
+            idx = self.points(k)
             yield "tube", k, 5 * n, idx
-            for r, op in ((1, self.d1), (2, self.d2), (3, self.d3)):
-                yield f"lim{r}", k, 3 * op.shape[0], idx
-            yield "feed", k, (n - 1) * (len(FACETS) + 2), idx
+            for r in (1, 2, 3):
+                yield f"lim{r}", k, 3 * (n - r), idx
+            if self.feeds[k]:
+                yield "feed", k, (n - 1) * (len(FACETS) + 2), idx
             yield "rest", k, 6, idx
             if k + 1 < self.w:
-                nxt = np.stack([self.var(k + 1, pts, ax) for ax in range(3)], axis=1)
-                yield "join", k, 6, np.concatenate([idx, nxt], axis=0)
+                yield "join", k, 6, np.concatenate([idx, self.points(k + 1)], axis=0)
 
-    def _template(self):
-        rows, cols = [], []
-        base = 0
-        for kind, k, count, idx in self._blocks():
-            r, c = self._block_pattern(kind, idx)
-            rows.append(r + base)
-            cols.append(c)
-            base += count
-        return np.concatenate(rows), np.concatenate(cols)
-
-    def _block_pattern(self, kind, idx):
-        n = self.n
+    def _block_pattern(self, kind, k, idx):
+        n = self.ns[k]
         if kind == "tube":  # 5 rows per point, each touching the point's 3 coordinates
-            r = np.repeat(np.arange(5 * n), 3)
-            c = np.repeat(idx, 5, axis=0).reshape(-1)
-            return r, c
-        if kind.startswith("lim"):
-            op = (self.d1, self.d2, self.d3)[int(kind[3]) - 1]
-            m = op.shape[0]
-            r = np.repeat(np.arange(3 * m), n)
-            c = np.concatenate([idx[:, ax] for ax in range(3) for _ in range(m)])
-            return r, c
+            return np.repeat(np.arange(5 * n), 3), np.repeat(idx, 5, axis=0).reshape(-1)
+        if kind.startswith("lim"):  # per axis, each derivative control point over all points
+            m = n - int(kind[3])
+            return np.repeat(np.arange(3 * m), n), np.concatenate([idx[:, ax] for ax in range(3) for _ in range(m)])
         if kind == "feed":  # velocity control point j touches points j and j+1 only
             nf = len(FACETS) + 2
             r = np.repeat(np.arange((n - 1) * nf), 6)
-            c = np.concatenate([np.tile(idx[j:j + 2].reshape(-1), nf) for j in range(n - 1)])
-            return r, c
-        if kind == "rest":  # velocity and acceleration at the piece end, per axis
-            r = np.repeat(np.arange(6), n)
-            c = np.concatenate([idx[:, ax] for _ in range(2) for ax in range(3)])
-            return r, c
-        # join: velocity and acceleration continuity, per axis, over both pieces' points
-        r = np.repeat(np.arange(6), 2 * n)
-        c = np.concatenate([idx[:, ax] for _ in range(2) for ax in range(3)])
-        return r, c
-
-    def _hessian_template(self):
-        rows, cols = [], []
-        pts = np.arange(self.n)
-        for k in range(self.w):
-            for ax in range(3):
-                v = self.var(k, pts, ax)
-                rows.append(np.repeat(v, self.n))
-                cols.append(np.tile(v, self.n))
-        return np.concatenate(rows), np.concatenate(cols)
+            return r, np.concatenate([np.tile(idx[j:j + 2].reshape(-1), nf) for j in range(n - 1)])
+        # rest (velocity and acceleration at the piece end) and join (their continuity), per axis
+        return np.repeat(np.arange(6), len(idx)), np.concatenate([idx[:, ax] for _ in range(2) for ax in range(3)])
 
     # -- numbers -----------------------------------------------------------------------------
     def solve(self, pieces, durations, start: State, limits, stops) -> list[PlannedPiece] | None:
         """Control points for the window, or None if the solver finds no feasible point."""
         vmax, amax, jmax = limits
-        n, w = self.n, self.w
+        w = self.w
         origin = start.p
         T = np.asarray(durations, dtype=float)
         fr = frames(pieces)
         vals, lo, hi = [], [], []
-        inf = np.inf
         shrink = 1.0 - LIMIT_MARGIN
         for kind, k, count, idx in self._blocks():
             p = pieces[k]
+            n = self.ns[k]
+            d1, d2, d3 = operators(n)
             d, m1, m2 = fr[k]
             if kind == "tube":
-                dirs = [d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)]
-                coef = np.stack(dirs)  # (5, 3)
+                coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
                 vals.append(np.tile(coef.reshape(-1), n))
                 off = coef @ (p.a - origin)
                 h = OCTAGON * p.radius
-                lo.append(np.tile(off + np.array([0, -h, -h, -h, -h]), n))
-                hi.append(np.tile(off + np.array([p.length, h, h, h, h]), n))
-            elif kind.startswith("lim"):
+                low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
+                high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
+                if k + 1 < w:  # the junction lies on the curve: keep it within reach of the vertex
+                    r = JUNCTION * min(p.radius, pieces[k + 1].radius)
+                    low[-1] = off + np.array([p.length - r] + [-OCTAGON * r] * 4)
+                    high[-1] = off + np.array([p.length] + [OCTAGON * r] * 4)
+                lo.append(low.reshape(-1))
+                hi.append(high.reshape(-1))
+            elif kind.startswith("lim"):  # rows scaled to bounds of +-1 for the solver
                 r = int(kind[3])
-                op = (self.d1, self.d2, self.d3)[r - 1]
-                lim = (vmax, amax, jmax)[r - 1] * shrink * T[k] ** r
-                vals.append(np.tile(op.reshape(-1), 3))
-                bound = np.repeat(lim, op.shape[0])
-                lo.append(-bound)
-                hi.append(bound)
+                op = (d1, d2, d3)[r - 1]
+                lim = (vmax, amax, jmax)[r - 1] * T[k] ** r
+                vals.append((op.reshape(1, -1) / lim[:, None]).reshape(-1))
+                lo.append(np.full(3 * op.shape[0], -shrink))
+                hi.append(np.full(3 * op.shape[0], shrink))
             elif kind == "feed":
-                nf = len(FACETS) + 2
-                active = math.isfinite(p.feed)
                 dirs = np.concatenate([FACETS[:, :1] * d + FACETS[:, 1:] * m1, [m2, -m2]])  # (nf, 3)
                 # row (j, f): D1[j, j] dirs[f] . Q_j + D1[j, j+1] dirs[f] . Q_j+1
-                pair = np.stack([np.diag(self.d1), np.diag(self.d1, 1)], axis=1)  # (n-1, 2)
+                pair = np.stack([np.diag(d1), np.diag(d1, 1)], axis=1)  # (n-1, 2)
                 vals.append(np.einsum("jp,fx->jfpx", pair, dirs).reshape(-1))
                 radius = p.feed * T[k] * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2) * shrink
                 offs = np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * T[k] * shrink] * 2])
-                lo.append(np.full((n - 1) * nf, -inf))
-                hi.append(np.tile(offs, n - 1) if active else np.full((n - 1) * nf, inf))
+                lo.append(np.full(len(offs) * (n - 1), -np.inf))
+                hi.append(np.tile(offs, n - 1))
             elif kind == "rest":
-                vals.append(np.concatenate([self.d1[-1]] * 3 + [self.d2[-1]] * 3))
+                vals.append(np.concatenate([d1[-1]] * 3 + [d2[-1]] * 3))
                 fixed = stops[k] or k == w - 1
-                lo.append(np.zeros(6) if fixed else np.full(6, -inf))
-                hi.append(np.zeros(6) if fixed else np.full(6, inf))
-            else:  # join
+                lo.append(np.zeros(6) if fixed else np.full(6, -np.inf))
+                hi.append(np.zeros(6) if fixed else np.full(6, np.inf))
+            else:  # join: equal velocity and acceleration, scaled by the limits
+                e1, e2, _ = operators(self.ns[k + 1])
                 t0, t1 = T[k], T[k + 1]
-                vrow = np.concatenate([t1 * self.d1[-1], -t0 * self.d1[0]])
-                arow = np.concatenate([t1 * t1 * self.d2[-1], -t0 * t0 * self.d2[0]])
-                vals.append(np.concatenate([vrow] * 3 + [arow] * 3))
+                vrow = np.concatenate([d1[-1] / t0, -e1[0] / t1])
+                arow = np.concatenate([d2[-1] / t0 ** 2, -e2[0] / t1 ** 2])
+                vals.append(np.concatenate([vrow / vmax[ax] for ax in range(3)] + [arow / amax[ax] for ax in range(3)]))
                 lo.append(np.zeros(6))
                 hi.append(np.zeros(6))
-        a_nz = np.bincount(self.a_inv, weights=np.concatenate(vals), minlength=len(self.a_key))
-        # jerk energy ~ sum_k ||D3 P_k||^2 / T_k^5, normalised
-        wts = T ** -5.0
-        wts = wts / wts.mean()
-        hv = []
-        g3 = self.d3.T @ self.d3
-        for k in range(w):
-            for _ax in range(3):
-                hv.append(2.0 * wts[k] * g3.reshape(-1))
-        h_nz = np.bincount(self.h_inv, weights=np.concatenate(hv), minlength=len(self.h_key))
+        a_nz = np.bincount(self.a_inv, weights=np.concatenate(vals), minlength=self.a_nnz)
         lbx, ubx = self._variable_bounds(pieces, T, start, stops)
         res = self.solver(
-            h=ca.DM(self.solver.sparsity_in("h"), h_nz),
             g=np.zeros(self.nx),
             a=ca.DM(self.solver.sparsity_in("a"), a_nz),
             lba=np.concatenate(lo), uba=np.concatenate(hi), lbx=lbx, ubx=ubx,
@@ -255,19 +221,17 @@ class WindowQP:
         if not self.solver.stats().get("success", False):
             return None
         x = np.asarray(res["x"]).reshape(-1, 3) + origin
-        return [PlannedPiece(x[k * (n - 1): k * (n - 1) + n].copy(), float(T[k])) for k in range(w)]
+        return [PlannedPiece(x[self.first[k]: self.first[k] + self.ns[k]].copy(), float(T[k])) for k in range(w)]
 
     def _variable_bounds(self, pieces, T, start: State, stops):
         lbx = np.full(self.nx, -np.inf)
         ubx = np.full(self.nx, np.inf)
-        head = start_points(start, T[0], self.n) - start.p
-        for i in range(3):
-            sl = slice(3 * i, 3 * i + 3)
-            lbx[sl] = ubx[sl] = head[i]
+        head = start_points(start, T[0], self.ns[0]) - start.p
+        lbx[:9] = ubx[:9] = head.reshape(-1)
         for k, p in enumerate(pieces):
             if stops[k] or k == self.w - 1:
-                sl = slice(3 * self.point(k, self.n - 1), 3 * self.point(k, self.n - 1) + 3)
-                lbx[sl] = ubx[sl] = p.b - start.p
+                end = self.points(k)[-1]
+                lbx[end] = ubx[end] = p.b - start.p
         return lbx, ubx
 
 
@@ -283,6 +247,7 @@ def start_points(state: State, duration: float, n: int) -> np.ndarray:
     return np.stack([p0, p1, p2])
 
 
-@lru_cache(maxsize=None)
-def window_qp(w: int, n: int) -> WindowQP:
-    return WindowQP(w, n)
+@lru_cache(maxsize=512)
+def window_lp(ns: tuple[int, ...], feeds: tuple[bool, ...]) -> WindowLP:
+    """The LP for a window shape, built once and reused."""
+    return WindowLP(ns, feeds)

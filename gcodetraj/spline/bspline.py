@@ -116,13 +116,13 @@ def derivative_control_points(ctrl, knots, degree: int, order: int) -> np.ndarra
 
 
 def insert_knot(ctrl, knots, degree: int, u: float) -> tuple[np.ndarray, np.ndarray]:
-    """Boehm's insertion of one knot u; the curve is unchanged. Returns (ctrl, knots)."""
+    """Boehm's insertion of one knot u inside the domain; the curve is unchanged. Returns (ctrl, knots)."""
     ctrl = np.asarray(ctrl, dtype=float)
     knots = np.asarray(knots, dtype=float)
     p = degree
     n = _check(knots, p)
-    if not knots[p] <= u <= knots[n]:
-        raise ValueError(f"knot {u} outside the domain [{knots[p]}, {knots[n]}]")
+    if not knots[p] < u < knots[n]:
+        raise ValueError(f"knot {u} not inside the domain ({knots[p]}, {knots[n]})")
     k = int(np.clip(np.searchsorted(knots, u, side="right") - 1, p, n - 1))
     i = np.arange(k - p + 1, k + 1)
     alpha = (u - knots[i]) / (knots[i + p] - knots[i])

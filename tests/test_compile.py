@@ -1,0 +1,163 @@
+"""`gcodetraj compile` and `verify` end to end on the shipped samples, and every bad-input case."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from gcodetraj.cli import main
+from gcodetraj.emit.table_csv import read_csv, write_csv
+
+SAMPLES = Path(__file__).resolve().parents[1] / "samples"
+LIMITS = ["--vmax", "80", "--amax", "500", "--jmax", "10000"]
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory):
+    """Tables of both samples at 0.2 mm and 0.001 mm, with their reports."""
+    out = {}
+    tmp = tmp_path_factory.mktemp("tables")
+    for name in ("tut", "pocket"):
+        for tol in (0.2, 0.001):
+            table = tmp / f"{name}-{tol}.csv"
+            report = tmp / f"{name}-{tol}.json"
+            res = run("compile", SAMPLES / f"{name}.ngc", "-o", table, "--tol", tol, "--report", report, *LIMITS)
+            assert res.exit_code == 0, res.output
+            out[name, tol] = (table, json.loads(report.read_text()))
+    return out
+
+
+@pytest.mark.parametrize("name", ["tut", "pocket"])
+@pytest.mark.parametrize("tol", [0.2, 0.001])
+def test_sample_tables_pass_verify(compiled, name, tol):
+    table, report = compiled[name, tol]
+    res = run("verify", SAMPLES / f"{name}.ngc", table, "--tol", tol, *LIMITS)
+    assert res.exit_code == 0, res.output
+    assert report["max_contour_error_mm"] <= tol
+    assert max(max(report["max_ratio"][q]) for q in "vaj") <= 1.0
+
+
+@pytest.mark.parametrize("name", ["tut", "pocket"])
+def test_looser_tolerance_is_faster(compiled, name):
+    assert compiled[name, 0.2][1]["motion_time_s"] < compiled[name, 0.001][1]["motion_time_s"]
+
+
+def test_table_contract(compiled):
+    table, report = compiled["pocket", 0.2]
+    text = table.read_text().splitlines()
+    head = [line for line in text if line.startswith("#")]
+    keys = {line[2:].split(":")[0] for line in head}
+    assert {"format", "units", "period_s", "source", "motion_time_s"} <= keys
+    assert "# format: gcodetraj-setpoints-1" in head
+    assert text[len(head)] == "t,x,y,z,vx,vy,vz,ax,ay,az,jx,jy,jz,line"
+    tab = read_csv(str(table))
+    assert tab.t[0] == 0.0 and tab.t[-1] == pytest.approx(report["motion_time_s"], abs=1e-12)
+    assert np.allclose(np.diff(tab.t)[:-1], 0.001)
+
+
+def test_output_is_deterministic(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    for out in (a, b):
+        assert run("compile", SAMPLES / "tut.ngc", "-o", out, *LIMITS).exit_code == 0
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_default_output_beside_program(tmp_path):
+    prog = tmp_path / "part.nc"
+    prog.write_text("G21 G90\nG1 X10 F600\nM2\n")
+    assert run("compile", prog).exit_code == 0
+    assert (tmp_path / "part.csv").exists()
+
+
+def test_stdout_output():
+    res = run("compile", SAMPLES / "pocket.ngc", "-o", "-", *LIMITS)
+    assert res.exit_code == 0
+    assert "t,x,y,z,vx,vy,vz,ax,ay,az,jx,jy,jz,line" in res.stdout
+
+
+def _broken(compiled, tmp_path, how):
+    table, _ = compiled["pocket", 0.2]
+    tab = read_csv(str(table))
+    p, v = tab.p.copy(), tab.v.copy()
+    t = tab.t.copy()
+    mid = len(t) // 2
+    if how == "velocity spike":
+        v[mid, 0] += 50.0
+    elif how == "shifted path":
+        p[mid:mid + 200, 1] += 0.5
+    elif how == "skipped stretch":
+        keep = np.r_[0:mid, mid + 300:len(t)]
+        p, v = p[keep], v[keep]
+        t = t[: len(keep)]
+        tab = type(tab)(t, p, v, tab.a[keep], tab.j[keep], tab.line[keep], tab.meta)
+        out = tmp_path / "broken.csv"
+        write_csv(tab, str(out))
+        return out
+    tab = type(tab)(t, p, v, tab.a, tab.j, tab.line, tab.meta)
+    out = tmp_path / "broken.csv"
+    write_csv(tab, str(out))
+    return out
+
+
+@pytest.mark.parametrize("how", ["velocity spike", "shifted path", "skipped stretch"])
+def test_broken_tables_fail_verify(compiled, tmp_path, how):
+    res = run("verify", SAMPLES / "pocket.ngc", _broken(compiled, tmp_path, how), "--tol", 0.2, *LIMITS)
+    assert res.exit_code == 1, res.output
+
+
+BAD_LIMITS = [
+    (["--vmax", "0"], "vmax[x] = 0"),
+    (["--amax", "-5"], "amax[x] = -5"),
+    (["--jmax", "10000,nan,10000"], "jmax[y] = nan"),
+    (["--vmax", "80,80,inf"], "vmax[z] = inf"),
+    (["--period", "1e-7"], "period = 1e-07"),
+    (["--period", "0.5"], "period = 0.5"),
+    (["--tol", "1e-9"], "below what the numbers can resolve"),
+    (["--tol", "-1"], "tolerance = -1"),
+]
+
+
+@pytest.mark.parametrize("flags,message", BAD_LIMITS)
+def test_bad_limits_are_clean_errors(tmp_path, flags, message):
+    out = tmp_path / "t.csv"
+    res = run("compile", SAMPLES / "pocket.ngc", "-o", out, *flags)
+    assert res.exit_code == 1
+    assert message in res.output and "expected" in res.output
+    assert "Traceback" not in res.output
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_bad_machine_file(tmp_path):
+    machine = tmp_path / "m.toml"
+    machine.write_text("[limits]\nvmax = [80, 80]\n")
+    res = run("compile", SAMPLES / "pocket.ngc", "--machine", machine, "-o", tmp_path / "t.csv")
+    assert res.exit_code == 1 and "vmax needs 1 or 3 values" in res.output
+    machine.write_text("[limits\n")
+    res = run("compile", SAMPLES / "pocket.ngc", "--machine", machine, "-o", tmp_path / "t.csv")
+    assert res.exit_code == 1 and "not valid TOML" in res.output
+    machine.write_text("[limits]\nspeed = 3\n")
+    res = run("compile", SAMPLES / "pocket.ngc", "--machine", machine, "-o", tmp_path / "t.csv")
+    assert res.exit_code == 1 and "speed" in res.output
+    assert not (tmp_path / "t.csv").exists()
+
+
+def test_program_error_points_at_line_and_column(tmp_path):
+    prog = tmp_path / "bad.nc"
+    prog.write_text("G21 G90\nG1 X10 F600\nG1 X Y3\nM2\n")
+    out = tmp_path / "bad.csv"
+    res = run("compile", prog, "-o", out)
+    assert res.exit_code == 1
+    assert f"{prog}:3:" in res.output and "error:" in res.output
+    assert not out.exists()
+
+
+def test_usage_error_exit_code():
+    assert run("compile", SAMPLES / "pocket.ngc", "--vmax", "fast").exit_code == 2

@@ -1,0 +1,128 @@
+"""The coupled planner on small programs built in code: limits, tolerance, rest, fallbacks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gcodetraj.config import MachineConfig, PlannerOptions
+from gcodetraj.emit.sample import sample
+from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
+from gcodetraj.geometry.line import Line
+from gcodetraj.plan import coupled
+from gcodetraj.plan.coupled import _exact_ok, _Limits, plan_coupled, rest_to_rest
+from gcodetraj.plan.pieces import Piece, build_pieces
+from gcodetraj.plan.window import PlannedPiece, operators
+
+V, A, J = 80.0, 500.0, 10000.0
+
+
+def polyline(points, feed=100.0, control=PathControl()):
+    pts = np.asarray(points, dtype=float)
+    return [Line(pts[i], pts[i + 1], i + 2, feed, control) for i in range(len(pts) - 1)]
+
+
+def check(program, segs, tol, config):
+    res = plan_coupled(program, config)
+    tab = sample(res.trajectory, 0.0005)
+    slack = 1 + 1e-9
+    assert np.all(np.abs(tab.v) <= V * slack)
+    assert np.all(np.abs(tab.a) <= A * slack)
+    assert np.all(np.abs(tab.j) <= J * slack)
+    dist = np.min(np.stack([s.distance(tab.p) for s in segs]), axis=0)
+    assert dist.max() <= tol + 1e-9
+    assert np.allclose(tab.p[0], segs[0].start, atol=1e-9)
+    assert np.allclose(tab.p[-1], segs[-1].end, atol=1e-9)
+    for end in (0, -1):
+        assert np.all(np.abs(tab.v[end]) < 1e-9) and np.all(np.abs(tab.a[end]) < 1e-9)
+    return res, tab
+
+
+ZIGZAG = [[0, 0, 0], [10, 0, 0], [10, 10, 0], [20, 10, 0], [20, 0, 0], [40, 0, 0], [40, 30, 5]]
+
+
+@pytest.mark.parametrize("tol", [0.2, 0.01, 0.001])
+def test_corners_hold_limits_and_tolerance(tol):
+    segs = polyline(ZIGZAG)
+    config = MachineConfig(planner=PlannerOptions(tolerance=tol))
+    res, _ = check(Program("z.nc", segs[0].start, segs), segs, tol, config)
+    assert res.stats.fallbacks == [] or len(res.stats.fallbacks) < len(segs)
+
+
+def test_looser_tolerance_is_faster():
+    segs = polyline(ZIGZAG)
+    times = [plan_coupled(Program("z.nc", segs[0].start, segs),
+                          MachineConfig(planner=PlannerOptions(tolerance=t))).trajectory.duration
+             for t in (0.2, 0.001)]
+    assert times[0] < times[1]
+
+
+def test_feed_caps_path_speed():
+    segs = polyline([[0, 0, 0], [30, 0, 0], [30, 20, 0]], feed=20.0)
+    res, tab = check(Program("f.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
+    assert np.linalg.norm(tab.v, axis=1).max() <= 20.0 * (1 + 1e-9)
+    assert np.linalg.norm(tab.v, axis=1).max() > 19.0
+
+
+def test_exact_stop_mode_stops_at_every_block_end():
+    segs = polyline([[0, 0, 0], [10, 0, 0], [20, 0, 0]], control=PathControl(PathMode.EXACT_STOP))
+    res, _ = check(Program("s.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
+    t_mid = res.trajectory.breaks[1]
+    _, v, a, _ = res.trajectory.at(np.array([t_mid]))
+    assert np.abs(v).max() < 1e-9 and np.abs(a).max() < 1e-9
+
+
+def test_dwell_is_held_at_rest():
+    segs = polyline([[0, 0, 0], [10, 0, 0], [20, 0, 0]])
+    prog = Program("d.nc", segs[0].start, [segs[0], Dwell(3, 0.5), segs[1]])
+    res = plan_coupled(prog, MachineConfig())
+    held = [p for p in res.trajectory.pieces if np.ptp(p.ctrl, axis=0).max() == 0]
+    assert len(held) == 1 and held[0].duration == 0.5
+
+
+def test_fallback_when_every_solve_fails(monkeypatch):
+    """With no QP ever succeeding, the safe plan (stop at every chord end) still meets everything."""
+
+    class Failing:
+        def solve(self, *args, **kwargs):
+            return None
+
+    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds: Failing())
+    segs = polyline(ZIGZAG)
+    res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
+    assert len(res.stats.fallbacks) == len(build_pieces(Program("z.nc", segs[0].start, segs), PlannerOptions()))
+
+
+def test_exact_check_rejects_violations():
+    lim = _Limits(MachineConfig())
+    piece = Piece(np.zeros(3), np.array([10.0, 0, 0]), 0.1, np.inf, False, [(0.0, 1)])
+    n = 8
+    good = rest_to_rest(piece, n, lim)
+    assert _exact_ok(good, piece, lim)
+    fast = PlannedPiece(good.ctrl, good.duration * 0.99)  # every limit scales with T^-r
+    assert not _exact_ok(fast, piece, lim)
+    shifted = PlannedPiece(good.ctrl + np.array([0, 0.11, 0]), good.duration)
+    assert not _exact_ok(shifted, piece, lim)
+    fed = Piece(piece.a, piece.b, 0.1, 10.0, False, [(0.0, 1)])
+    assert not _exact_ok(good, fed, lim)
+
+
+def test_rest_to_rest_is_tight():
+    lim = _Limits(MachineConfig())
+    piece = Piece(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
+    rr = rest_to_rest(piece, 8, lim)
+    d1, d2, d3 = operators(8)
+    ratios = [np.abs(d1 @ rr.ctrl).max() / (V * rr.duration),
+              np.abs(d2 @ rr.ctrl).max() / (A * rr.duration ** 2),
+              np.abs(d3 @ rr.ctrl).max() / (J * rr.duration ** 3)]
+    assert max(ratios) == pytest.approx(1.0, rel=1e-6)
+
+
+def test_tiny_collinear_moves_are_merged():
+    xs = np.linspace(0, 10, 201)
+    pts = np.stack([xs, 0.001 * np.sin(xs), np.zeros_like(xs)], axis=1)
+    segs = polyline(pts)
+    pieces = build_pieces(Program("m.nc", pts[0], segs), PlannerOptions(tolerance=0.01))
+    assert len(pieces) == 4  # MAX_MERGED moves per piece at most
+    assert all(p.radius > 0 for p in pieces)
+    assert [m[1] for m in pieces[0].marks][:3] == [2, 3, 4]
