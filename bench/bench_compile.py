@@ -66,7 +66,7 @@ def study(path: Path, tol: float) -> dict:
         "program": path.name, "tol": tol, "blocks": len(program.segments),
         "motion_s": r["motion_time_s"], "exact_stop_s": exact_stop_time(program, config),
         "wall_s": wall, "front_s": front, "worst_ratio": worst,
-        "dev_over_tol": r["max_contour_error_mm"] / tol,
+        "dev_over_tol": r["max_contour_error_ratio"],
         "fallbacks": len(r["solver"]["fallbacks"]), "windows": r["solver"]["windows"],
     }
 

@@ -35,7 +35,7 @@ class CompileResult:
         worst = max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))
         return (f"{r['source']}: motion {r['motion_time_s']:.4f} s, wall {r['wall_time_s']:.2f} s, "
                 f"worst limit ratio {worst:.3f}, contour error {r['max_contour_error_mm']:.3g} mm "
-                f"(tol {r['tolerance_mm']:g}), fallbacks {len(r['solver']['fallbacks'])}")
+                f"({r['max_contour_error_ratio']:.3f} of its tolerance), fallbacks {len(r['solver']['fallbacks'])}")
 
 
 def verification_limits(config: MachineConfig) -> SimpleNamespace:
@@ -68,6 +68,7 @@ def _report(program, config, plan, table, check, wall) -> dict:
         "block_durations_s": _block_durations(plan.trajectory),
         "max_ratio": ratio,
         "max_contour_error_mm": float(contour.detail.get("max_error_mm", 0.0)) if contour else 0.0,
+        "max_contour_error_ratio": float(contour.worst_ratio) if contour else 0.0,  # error / that block's tolerance
         "tolerance_mm": config.planner.tolerance,
         "limits": {"vmax": list(config.limits.vmax), "amax": list(config.limits.amax),
                    "jmax": list(config.limits.jmax)},

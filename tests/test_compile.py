@@ -41,7 +41,7 @@ def test_sample_tables_pass_verify(compiled, name, tol):
     table, report = compiled[name, tol]
     res = run("verify", SAMPLES / f"{name}.ngc", table, "--tol", tol, *LIMITS)
     assert res.exit_code == 0, res.output
-    assert report["max_contour_error_mm"] <= tol
+    assert report["max_contour_error_ratio"] <= 1.0
     assert max(max(report["max_ratio"][q]) for q in "vaj") <= 1.0
 
 

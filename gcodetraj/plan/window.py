@@ -26,7 +26,7 @@ from gcodetraj.plan.pieces import Piece
 from gcodetraj.spline.bspline import clamped_knots, derivative_operator
 
 DEGREE = 3
-# Solve against slightly tightened limits so that solver tolerances never cross the true ones.
+# Solve against slightly tightened limits and tubes so that solver tolerances never cross the true ones.
 LIMIT_MARGIN = 1e-6
 OCTAGON = math.cos(math.pi / 8)
 # Rows are scaled here, so HiGHS's own scaling only slows it down. An iteration cap (not a time
@@ -173,11 +173,11 @@ class WindowLP:
                 coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
                 vals.append(np.tile(coef.reshape(-1), n))
                 off = coef @ (p.a - origin)
-                h = OCTAGON * p.radius
+                h = OCTAGON * p.radius * shrink
                 low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
                 high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
                 if k + 1 < w:  # the junction lies on the curve: keep it within reach of the vertex
-                    r = JUNCTION * min(p.radius, pieces[k + 1].radius)
+                    r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
                     low[-1] = off + np.array([p.length - r] + [-OCTAGON * r] * 4)
                     high[-1] = off + np.array([p.length] + [OCTAGON * r] * 4)
                 lo.append(low.reshape(-1))
