@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -80,8 +81,11 @@ def _report(program, config, plan, table, check, wall) -> dict:
     }
 
 
-def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)) -> CompileResult:
-    """Load, plan, sample and densely check a program. Raises GcodetrajError on any failure."""
+def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
+                    progress: Callable[[int, int], None] | None = None) -> CompileResult:
+    """Load, plan, sample and densely check a program. Raises GcodetrajError on any failure.
+
+    ``progress(done_pieces, total_pieces)`` is passed on to the planner."""
     from gcodetraj.emit.sample import sample
     from gcodetraj.gcode.load import load_program
     from gcodetraj.plan.coupled import plan_coupled
@@ -92,7 +96,7 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)) -> 
     program = load_program(path, start)
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
-    plan = plan_coupled(program, config)
+    plan = plan_coupled(program, config, progress)
     table = sample(plan.trajectory, config.planner.period, os.path.basename(path))
     check = verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
     if not check.ok:

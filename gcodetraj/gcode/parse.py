@@ -136,11 +136,13 @@ def build_grammar(strict: bool = False) -> Lark:
     terminal collisions or conflicts (it needs the interegular package).
 
     Positions come from the tokens, so rules carry none: propagate_positions=True would
-    make every lark parse 1.8 times slower for nothing.
+    make every lark parse 1.8 times slower for nothing. The built tables are cached by lark
+    (keyed by the grammar's hash, in the temp folder) so that check and parse start fast.
     """
     return Lark(
         _grammar_text(),
         parser="lalr",
+        cache=not strict,
         propagate_positions=False,
         maybe_placeholders=True,
         strict=strict,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -150,8 +151,11 @@ class _Horizon:
                                    [c[1] for c in caps], [c[2] for c in caps], junction, v_start)
 
 
-def plan_coupled(program: Program, config: MachineConfig) -> PlanResult:
-    """Plan the whole program; every committed piece has passed the exact hull check."""
+def plan_coupled(program: Program, config: MachineConfig,
+                 progress: Callable[[int, int], None] | None = None) -> PlanResult:
+    """Plan the whole program; every committed piece has passed the exact hull check.
+
+    ``progress(done_pieces, total_pieces)``, if given, is called once per window."""
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
     stats = PlanStats(pieces=len(pieces))
@@ -201,5 +205,7 @@ def plan_coupled(program: Program, config: MachineConfig) -> PlanResult:
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
         tail = list(chosen[1:])
         k += 1
+        if progress is not None:
+            progress(k, len(pieces))
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)

@@ -1,0 +1,93 @@
+"""`gcodetraj check` and `gcodetraj parse`: every error with file:line:col, JSONL records, no tracebacks."""
+
+from __future__ import annotations
+
+import json
+import random
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from gcodetraj.cli import main
+
+SAMPLES = Path(__file__).resolve().parents[1] / "samples"
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_check_clean_program():
+    res = run("check", SAMPLES / "tut.ngc")
+    assert res.exit_code == 0 and "ok" in res.output
+
+
+def test_check_reports_every_error(tmp_path):
+    prog = tmp_path / "bad.nc"
+    prog.write_text("G21\nG1 X10 F100\nG2 X Y3\nG1 X5 Q\nG3 X1 Y1 R0.1\nG1 X[1/0]\n")
+    res = run("check", prog)
+    assert res.exit_code == 1
+    for where in (":3:6: error:", ":4:8: error:", ":5:1: error:", ":6:7: error:"):
+        assert f"{prog}{where}" in res.output
+    assert "Arc radius too small to reach end point" in res.output
+    assert "Traceback" not in res.output
+
+
+@pytest.mark.parametrize("content", [b"\x00\x01\x02binary", b"G1 X\xff\xfe F100\n", b"G1 X" + b"9" * 400 + b"\n",
+                                     b"(unclosed comment\n", b"o100 sub\nG1 X1 F1\no100 endsub\n"])
+def test_bad_bytes_are_clean_errors(tmp_path, content):
+    prog = tmp_path / "junk.nc"
+    prog.write_bytes(content)
+    res = run("check", prog)
+    assert res.exit_code == 1
+    assert "error:" in res.output and "Traceback" not in res.output
+
+
+def test_missing_file_is_a_clean_error(tmp_path):
+    res = run("check", tmp_path / "nope.nc")
+    assert res.exit_code == 1 and "nope.nc" in res.output and "error:" in res.output
+
+
+def test_parse_jsonl_records():
+    res = run("parse", SAMPLES / "tut.ngc", "--format", "jsonl")
+    assert res.exit_code == 0
+    recs = [json.loads(line) for line in res.output.splitlines()]
+    kinds = [r["kind"] for r in recs if r["kind"] in ("rapid", "line", "arc", "spline")]
+    assert kinds.count("arc") == 3 and kinds.count("spline") == 2 and kinds.count("line") == 6
+    arc = next(r for r in recs if r["kind"] == "arc")
+    assert set(arc) >= {"line", "start", "end", "center", "normal", "sweep"}
+    assert arc["normal"] == [0.0, 0.0, 1.0]
+    spline = next(r for r in recs if r["kind"] == "spline")
+    assert len(spline["control_points"]) == 4
+    for a, b in zip(recs, recs[1:]):
+        if "end" in a and "start" in b:
+            assert a["end"] == pytest.approx(b["start"], abs=1e-9)
+
+
+def test_parse_start_option():
+    res = run("parse", SAMPLES / "pocket.ngc", "--start", "1,2,3")
+    first = json.loads(res.output.splitlines()[0])
+    assert first["start"] == [1.0, 2.0, 3.0]
+
+
+def test_seeded_mutations_of_corpus_like_programs_never_crash(tmp_path):
+    """Random byte edits of the samples only ever give exit 0 or a clean error (exit 1)."""
+    rng = random.Random(1234)
+    sources = [(SAMPLES / n).read_bytes() for n in ("tut.ngc", "pocket.ngc")]
+    prog = tmp_path / "m.nc"
+    for i in range(60):
+        data = bytearray(rng.choice(sources))
+        for _ in range(rng.randint(1, 6)):
+            pos = rng.randrange(len(data))
+            op = rng.random()
+            if op < 0.4:
+                data[pos] = rng.randrange(256)
+            elif op < 0.7:
+                del data[pos]
+            else:
+                data.insert(pos, rng.choice(b"GXYZIJKRFPQ0123456789.-[]#()= \n"))
+        prog.write_bytes(bytes(data))
+        res = run("check", prog)
+        assert res.exit_code in (0, 1), res.output
+        assert "Traceback" not in res.output and "internal error" not in res.output, (i, bytes(data))
