@@ -1,7 +1,7 @@
 """Benchmark of `gcodetraj compile`: motion time, wall time, contour error, throughput.
 
-    python bench/bench_compile.py            # all studies
-    python bench/bench_compile.py --quick    # samples at 0.2 mm only
+    python -m bench.bench_compile            # all studies (from the repository root)
+    python -m bench.bench_compile --quick    # samples at 0.2 mm only
 
 Prints, for each sample and tolerance, the motion time, the compile wall time, the worst
 limit ratio and the max contour error over the tolerance (must be <= 1), with the command line

@@ -129,7 +129,7 @@ class _Horizon:
         need = STOP_MARGIN * reference.speed_change_distance(v, 0.0, a, j)
         end, covered = k, 0.0
         while end < len(self.pieces):
-            covered += self.pieces[end].length if end > k else 0.0
+            covered += self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
             end += 1
             if self.pieces[end - 1].stop_after:
                 break

@@ -1,0 +1,219 @@
+"""Compile many programs: in this process, on a local process pool, or on a Dask cluster.
+
+    jobs = plan_jobs(["a.nc", "b.nc"], output_dir, report_dir, "csv")
+    outcomes = run_batch(jobs, config, start, workers=2)          # or scheduler="tcp://host:8786"
+
+Each program is compiled by ``run_job`` alone, wherever it runs, and writes its own files
+(atomically), so a program's output bytes do not depend on the number of workers or on where
+it ran. A failing program becomes a failed Outcome holding its ``file:line:col: error:``
+message; the others go on. Output naming (``plan_jobs``):
+
+- one PROGRAM: ``-o FILE`` and ``--report FILE`` are files (``-o -``: standard output); if
+  one names an existing directory, the file goes into it as STEM.EXT / STEM.json;
+- several PROGRAMs: ``-o DIR`` and ``--report DIR`` are directories (made if missing) that
+  get STEM.EXT and STEM.json per program; without ``-o`` each table goes beside its program.
+  Two programs that would write the same file are a usage error before anything runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from dataclasses import dataclass
+
+from gcodetraj.errors import GcodetrajError, SourceSpot
+
+EXTENSIONS = {"csv": ".csv", "npz": ".npz", "halstreamer": ".txt"}
+
+
+class BatchUsageError(ValueError):
+    """Inconsistent outputs for the programs given (the CLI turns it into exit code 2)."""
+
+
+@dataclass(frozen=True)
+class Job:
+    program: str  # as the user wrote it: used in every message
+    source: str  # absolute path that is read (workers may run elsewhere)
+    output: str  # absolute path, or "-"
+    report: str | None
+    fmt: str = "csv"
+    columns: tuple[str, ...] = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class Outcome:
+    program: str
+    ok: bool
+    motion_s: float | None
+    wall_s: float
+    message: str  # the summary line, or the error text
+
+
+def _abs(path: str) -> str:
+    return path if path == "-" else os.path.abspath(path)
+
+
+def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z")) -> list[Job]:
+    """One Job per program with its table and report paths (rule in the module notes)."""
+    ext = EXTENSIONS[fmt]
+    stem = lambda p: os.path.splitext(os.path.basename(p))[0]  # noqa: E731
+    several = len(programs) > 1
+    if several and output == "-":
+        raise BatchUsageError("-o - (standard output) takes one program; give -o DIR for several")
+    for flag, path in (("-o", output), ("--report", report)):
+        if several and path and os.path.exists(path) and not os.path.isdir(path):
+            raise BatchUsageError(f"with several programs {flag} must be a directory, and {path} is a file")
+    jobs = []
+    for prog in programs:
+        if output is None:
+            out = os.path.splitext(prog)[0] + ext
+        elif several or os.path.isdir(output):
+            out = os.path.join(output, stem(prog) + ext)
+        else:
+            out = output
+        rep = None
+        if report is not None:
+            rep = os.path.join(report, stem(prog) + ".json") if several or os.path.isdir(report) else report
+        jobs.append(Job(prog, _abs(prog), _abs(out), rep and _abs(rep), fmt, tuple(columns)))
+    seen: dict[str, str] = {}
+    for job in jobs:
+        for path in (job.output, job.report):
+            if path and path != "-":
+                if path in seen:
+                    raise BatchUsageError(f"{seen[path]} and {job.program} would both write {path}")
+                seen[path] = job.program
+    return jobs
+
+
+def make_dirs(jobs: list[Job]) -> None:
+    """Create the output folders of several programs (-o DIR, --report DIR) up front."""
+    folders = {os.path.dirname(p) for j in jobs for p in (j.output, j.report) if p and p != "-"}
+    for folder in sorted(folders):
+        try:
+            os.makedirs(folder, exist_ok=True)
+        except OSError as e:
+            raise GcodetrajError(f"cannot make the folder: {e.strerror}", SourceSpot(folder)) from None
+
+
+def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None) -> Outcome:
+    """Compile one program and write its files; every failure becomes a failed Outcome."""
+    t0 = time.perf_counter()
+    try:
+        from gcodetraj.api import compile_program, write_outputs
+
+        result = compile_program(job.source, config, tuple(start), progress)
+        if job.fmt == "halstreamer":
+            from gcodetraj.emit.halstreamer import write_halstreamer
+            from gcodetraj.emit.report import write_report
+
+            write_halstreamer(result.table, job.output, job.columns)
+            if job.report:
+                write_report(result.report, job.report)
+        else:
+            write_outputs(result, job.output, job.fmt, job.report)
+        motion = float(result.report["motion_time_s"])
+        return Outcome(job.program, True, motion, time.perf_counter() - t0, result.summary())
+    except GcodetrajError as e:
+        message = str(e).replace(job.source, job.program)
+    except Exception as e:  # a bug of ours: one program fails, the batch goes on
+        if os.environ.get("GCODETRAJ_DEBUG"):
+            raise
+        message = f"{job.program}: internal error: {type(e).__name__}: {e} (set GCODETRAJ_DEBUG=1 for a traceback)"
+    return Outcome(job.program, False, None, time.perf_counter() - t0, message)
+
+
+def _crashed(job: Job, e: BaseException) -> Outcome:
+    return Outcome(job.program, False, None, 0.0, f"{job.program}: error: the worker failed: {type(e).__name__}: {e}")
+
+
+def _pool_context():
+    """forkserver (workers fork from a clean server with the compiler preloaded), else spawn."""
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["gcodetraj.api", "gcodetraj.batch", "gcodetraj.plan.coupled",
+                                    "gcodetraj.verify", "gcodetraj.emit.table_csv"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _local_pool(jobs, config, start, workers, done):
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    out: dict[int, Outcome] = {}
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=_pool_context()) as pool:
+        futures = {pool.submit(run_job, job, config, start): i for i, job in enumerate(jobs)}
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                out[i] = fut.result()
+            except Exception as e:  # the worker process died (killed, out of memory)
+                out[i] = _crashed(jobs[i], e)
+            done(out[i])
+    return [out[i] for i in range(len(jobs))]
+
+
+def _dask(jobs, config, start, scheduler, done):
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise GcodetrajError("--scheduler needs Dask: pip install 'gcodetraj[dask]'") from None
+    try:
+        client = Client(scheduler, timeout="15s")
+    except (OSError, TimeoutError, ValueError) as e:
+        raise GcodetrajError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+    out: dict[int, Outcome] = {}
+    try:
+        futures = [client.submit(run_job, job, config, tuple(start), pure=False) for job in jobs]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in as_completed(futures):
+            i = index[fut.key]
+            try:
+                out[i] = fut.result()
+            except Exception as e:  # the task could not run (worker lost, gcodetraj missing there)
+                out[i] = _crashed(jobs[i], e)
+            done(out[i])
+    finally:
+        client.close()
+    return [out[i] for i in range(len(jobs))]
+
+
+def run_batch(jobs: list[Job], config, start=(0.0, 0.0, 0.0), workers: int = 1, scheduler: str | None = None,
+              done=None, progress=None) -> list[Outcome]:
+    """Run every job; returns the outcomes in the order of ``jobs``.
+
+    ``workers`` 1 runs in this process (``progress(job)``, if given, is a context manager
+    yielding that program's ``tick(done, total)``, see gcodetraj/progress.py); more uses a process pool; ``scheduler`` (``tcp://host:port``)
+    sends the jobs to a Dask cluster whose workers see the same files at the same paths.
+    ``done(outcome)`` is called as each program finishes.
+    """
+    done = done or (lambda outcome: None)
+    make_dirs(jobs)
+    if scheduler:
+        return _dask(jobs, config, start, scheduler, done)
+    if workers > 1 and len(jobs) > 1:
+        return _local_pool(jobs, config, start, workers, done)
+    outcomes = []
+    for job in jobs:
+        with progress(job) if progress else contextlib.nullcontext() as tick:
+            outcomes.append(run_job(job, config, start, tick))
+        done(outcomes[-1])
+    return outcomes
+
+
+def summary_table(outcomes: list[Outcome], wall_s: float | None = None) -> str:
+    """program | motion time | wall time | verdict, then a totals line."""
+    rows = [("program", "motion s", "wall s", "verdict")]
+    for o in outcomes:
+        rows.append((o.program, "-" if o.motion_s is None else f"{o.motion_s:.4f}", f"{o.wall_s:.2f}",
+                     "ok" if o.ok else "FAILED"))
+    width = [max(len(r[k]) for r in rows) for k in range(4)]
+    lines = [f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}  {r[3]}" for r in rows]
+    lines.insert(1, "-" * len(lines[0]))
+    failed = sum(not o.ok for o in outcomes)
+    total = f"{len(outcomes)} programs, {len(outcomes) - failed} ok, {failed} failed"
+    if wall_s is not None:
+        total += f", wall {wall_s:.2f} s"
+    return "\n".join(lines + [total])
