@@ -157,11 +157,12 @@ def _local_pool(jobs, config, start, workers, done):
 
 def _dask(jobs, config, start, scheduler, done):
     try:
+        import dask.config
         from dask.distributed import Client, as_completed
     except ImportError:
         raise GcodetrajError("--scheduler needs Dask: pip install 'gcodetraj[dask]'") from None
-    try:
-        client = Client(scheduler, timeout="15s")
+    try:  # how long to try: Dask's distributed.comm.timeouts.connect (30 s unless configured)
+        client = Client(scheduler, timeout=dask.config.get("distributed.comm.timeouts.connect"))
     except (OSError, TimeoutError, ValueError) as e:
         raise GcodetrajError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     out: dict[int, Outcome] = {}

@@ -10,6 +10,7 @@ import functools
 import json
 import os
 import sys
+import time
 
 import click
 
@@ -32,6 +33,8 @@ def _reported(fn):
         except GcodetrajError as e:
             click.echo(str(e), err=True)
             sys.exit(e.exit_code)
+        except click.ClickException:  # usage errors: click prints them, exit code 2
+            raise
         except KeyboardInterrupt:
             click.echo("interrupted", err=True)
             sys.exit(130)
@@ -130,23 +133,89 @@ def parse(program, fmt, start):
             out.write(f"{rec['line']:>6} {rec['kind']:<7}{ends} {json.dumps(extra) if extra else ''}".rstrip() + "\n")
 
 
-@main.command(help="Plan PROGRAM and write its setpoint table.\n\n" + DEFAULTS_HELP)
-@click.argument("program", type=click.Path())
-@click.option("-o", "output", help="Output table (default: PROGRAM with .csv/.npz; '-' = stdout).")
+COMPILE_HELP = """Plan each PROGRAM and write its setpoint table.
+
+\b
+Outputs:
+  one PROGRAM     -o FILE (default PROGRAM.csv/.npz/.txt beside it; '-' = stdout),
+                  --report FILE; an existing directory gets STEM.EXT / STEM.json.
+  several         -o DIR and --report DIR are directories (made if missing) holding
+                  STEM.EXT and STEM.json per program; without -o each table goes
+                  beside its program. Two programs writing one file: usage error.
+
+\b
+Several programs run with --jobs N worker processes (1: in this process) or on a Dask
+cluster (--scheduler tcp://HOST:PORT; needs gcodetraj[dask], and workers that see the
+same files at the same paths). A failing program is reported and the others go on; a
+summary table (program, motion time, wall time, verdict) ends the run; exit code 1 if
+any failed. Tables are byte-identical whatever N or the scheduler (reports differ only in
+wall_time_s).
+
+\b
+--format halstreamer writes LinuxCNC halstreamer input: one line per servo period, the
+--columns (default x,y,z; also vx,vy,vz) separated by spaces, no header.
+
+A progress bar (pieces done, pieces/s, time left) shows on stderr when it is a terminal;
+--quiet hides it.
+
+""" + DEFAULTS_HELP
+
+
+def _columns(ctx, param, value):
+    if value is None:
+        return None
+    from gcodetraj.emit.halstreamer import parse_columns
+
+    try:
+        return parse_columns(value)
+    except ValueError as e:
+        raise click.BadParameter(str(e)) from None
+
+
+@main.command(help=COMPILE_HELP)
+@click.argument("programs", metavar="PROGRAM...", nargs=-1, required=True, type=click.Path())
+@click.option("-o", "output", help="Output table, or directory with several programs (see above).")
 @with_limits
 @click.option("--period", type=float, help="Servo period, s (default 0.001).")
-@click.option("--format", "fmt", type=click.Choice(["csv", "npz"]), default="csv", show_default=True)
-@click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write a JSON report here.")
+@click.option("--format", "fmt", type=click.Choice(["csv", "npz", "halstreamer"]), default="csv", show_default=True)
+@click.option("--columns", callback=_columns, help="halstreamer columns, comma-separated: x,y,z,vx,vy,vz (default x,y,z).")
+@click.option("--report", "report_path", type=click.Path(), help="Write a JSON report here (a directory with several programs).")
+@click.option("--jobs", "-j", "workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Programs compiled in parallel (worker processes); 1 = in this process.")
+@click.option("--scheduler", help="Run on a Dask cluster: tcp://HOST:PORT of its scheduler.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 @_reported
-def compile(program, output, machine, vmax, amax, jmax, tol, start, period, fmt, report_path):
-    from gcodetraj.api import compile_program, write_outputs
+def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt, columns, report_path,
+            workers, scheduler, quiet):
+    from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
+    from gcodetraj.progress import progress_bar, wanted
 
+    if columns is not None and fmt != "halstreamer":
+        raise click.UsageError("--columns goes with --format halstreamer")
+    if scheduler and output == "-":
+        raise click.UsageError("-o - (standard output) cannot be used with --scheduler")
     config = _config(machine, vmax, amax, jmax, tol, period)
-    result = compile_program(program, config, start)
-    if output is None:
-        output = os.path.splitext(program)[0] + "." + fmt
-    write_outputs(result, output, fmt, report_path)
-    click.echo(result.summary(), err=True)
+    try:
+        jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"))
+    except BatchUsageError as e:
+        raise click.UsageError(str(e)) from None
+    bar = wanted(quiet)
+    parallel = len(jobs) > 1 and (scheduler or workers > 1)
+    t0 = time.perf_counter()
+    with progress_bar("programs", "programs", bar and parallel, total=len(jobs)) as tick:
+        count = [0]
+
+        def done(outcome):
+            click.echo(outcome.message, err=True)
+            count[0] += 1
+            if tick:
+                tick(count[0], len(jobs))
+
+        per_program = None if parallel or not bar else (lambda job: progress_bar(job.program, "pieces"))
+        outcomes = run_batch(jobs, config, start, workers, scheduler, done, per_program)
+    if len(outcomes) > 1:
+        click.echo(summary_table(outcomes, time.perf_counter() - t0))
+    sys.exit(0 if all(o.ok for o in outcomes) else 1)
 
 
 @main.command(help="Check TABLE against PROGRAM and the limits, from the table's numbers alone.")
@@ -161,3 +230,26 @@ def verify(program, table, machine, vmax, amax, jmax, tol, start):
     result = verify_file(program, table, config, start)
     click.echo(result.summary())
     sys.exit(0 if result.ok else 1)
+
+
+@main.command(help="Draw PROGRAM's geometry against the planned path of TABLE (with zooms on the three "
+                   "corners of largest deviation and the tolerance band), and per-axis v, a, j against "
+                   "time with the limits and the path speed against the feed. Writes TABLESTEM-path.FMT "
+                   "and TABLESTEM-motion.FMT into DIR (default: the table's folder). The limits drawn are "
+                   "those given here (flags, --machine), as for verify. Needs matplotlib "
+                   "(gcodetraj[plot]).")
+@click.argument("program", type=click.Path())
+@click.argument("table", type=click.Path())
+@click.option("-o", "outdir", type=click.Path(file_okay=False), help="Output directory.")
+@click.option("--format", "fmt", type=click.Choice(["png", "svg"]), default="png", show_default=True)
+@with_limits
+@_reported
+def plot(program, table, outdir, fmt, machine, vmax, amax, jmax, tol, start):
+    from gcodetraj.plot.render import render_plots
+
+    config = _config(machine, vmax, amax, jmax, tol)
+    for path in render_plots(program, table, config, outdir, fmt, start):
+        click.echo(path)
+
+from gcodetraj.catch_cli import catch  # noqa: E402
+main.add_command(catch)

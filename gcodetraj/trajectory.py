@@ -2,6 +2,10 @@
 
 Each piece is a clamped uniform B-spline in normalised time tau = (t - t_start) / T, so
 d/dt = (1/T) d/dtau and the r-th time derivative is the r-th tau derivative over T^r.
+
+A second kind of piece (exact mode, plan/exact_time.py: a path s(u(t)), not a B-spline in t)
+is any object with ``duration``, ``line_marks`` and ``evaluate(t_local) -> (4, n, 3)``;
+``Trajectory`` plays both kinds, and B-spline pieces behave exactly as before.
 """
 
 from __future__ import annotations
@@ -62,9 +66,12 @@ class Trajectory:
         self._durations = np.array([p.duration for p in self.pieces])
         # Pieces sharing (degree, n_ctrl) share knots and operators: evaluate them together.
         shapes: dict[tuple[int, int], list[int]] = {}
+        self._others = [k for k, p in enumerate(self.pieces) if not isinstance(p, TrajectoryPiece)]
         for k, p in enumerate(self.pieces):
+            if not isinstance(p, TrajectoryPiece):
+                continue
             shapes.setdefault((p.degree, len(p.ctrl)), []).append(k)
-        self._group_of = np.zeros(len(self.pieces), dtype=np.int64)
+        self._group_of = np.full(len(self.pieces), -1, dtype=np.int64)
         self._index_in_group = np.zeros(len(self.pieces), dtype=np.int64)
         self._groups = []
         for g, ((degree, n), members) in enumerate(shapes.items()):
@@ -97,6 +104,11 @@ class Trajectory:
                     out[0, rows] = active[:, 0] + np.einsum("mj,mjd->md", values, active - active[:, :1])
                 else:
                     out[r, rows] = np.einsum("mj,mjd->md", values, active) * (inv_t**r)[:, None]
+        for i in self._others:
+            rows = np.nonzero(k == i)[0]
+            if len(rows):
+                piece = self.pieces[i]
+                out[:, rows] = piece.evaluate(np.clip(t[rows] - self.breaks[i], 0.0, piece.duration))
         return out[0], out[1], out[2], out[3]
 
     def line_at(self, t) -> np.ndarray:

@@ -30,6 +30,18 @@ def split(ctrl: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     return np.array(left), np.array(right[::-1])
 
 
+def halves(ctrl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """de Casteljau at t = 1/2 of many curves at once: ctrl (k, degree + 1, dim) -> the
+    control points of the k left and k right halves, each (k, degree + 1, dim)."""
+    pts = np.array(ctrl, dtype=float)
+    left, right = [pts[:, 0]], [pts[:, -1]]
+    while pts.shape[1] > 1:
+        pts = 0.5 * (pts[:, :-1] + pts[:, 1:])
+        left.append(pts[:, 0])
+        right.append(pts[:, -1])
+    return np.stack(left, axis=1), np.stack(right[::-1], axis=1)
+
+
 def restrict(ctrl: np.ndarray, t0: float, t1: float) -> np.ndarray:
     """Control points of the same curve re-parameterised on [t0, t1] (0 <= t0 < t1 <= 1)."""
     head = ctrl if t1 >= 1.0 else split(ctrl, t1)[0]

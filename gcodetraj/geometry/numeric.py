@@ -1,7 +1,8 @@
 """Numerical tools shared by curves without closed forms (helices with spiral, splines).
 
 Arc length by Gauss-Legendre quadrature on cells where the speed is smooth, inversion of
-arc length by Newton's method, and closest points by dense sampling plus Newton refinement.
+arc length by Newton's method, and closest points by sampled cells plus safeguarded Newton
+refinement in every cell that could hold a nearer point.
 """
 
 from __future__ import annotations
@@ -52,34 +53,115 @@ def params_at_lengths(curve, grid, cum, targets) -> np.ndarray:
     return u
 
 
-def closest_distance(curve, points, samples) -> np.ndarray:
-    """Distance from each point to the curve: nearest sample, then Newton on s'.(s - p) = 0.
+_NEWTON_STEPS = 60  # enough for bisection alone to shrink a cell by 2^-60
 
-    The Newton step stays inside the bracket of the neighbouring samples, and the result is
-    never worse than the nearest sample.
+
+def _jet2(curve):
+    return lambda u: (curve.at(u, 0), curve.at(u, 1), curve.at(u, 2))
+
+
+def cell_lengths(curve, grid) -> np.ndarray:
+    """Arc length of each cell [grid[i], grid[i + 1]] by Gauss-Legendre quadrature."""
+    grid = np.asarray(grid, dtype=float)
+    lo, hi = grid[:-1], grid[1:]
+    nodes = lo[:, None] + (hi - lo)[:, None] * _GL_X[None, :]
+    v = speed(curve, nodes.ravel()).reshape(nodes.shape)
+    return (v * _GL_W).sum(axis=1) * (hi - lo)
+
+
+def closest_distance(curve, points, samples, cell_length=None, cell_width=None,
+                     jet=None) -> np.ndarray:
+    """Distance from each point to the curve over u in [samples[0], samples[-1]].
+
+    ``samples`` (increasing, both ends of the domain included) cut the curve into cells.
+    A cell is skipped only when a lower bound on its distance exceeds the nearest sample:
+    min(distance to its end samples) - cell_length / 2 (any curve point is within half the
+    cell's arc length of one end) and, where ``cell_width`` is given, the distance to the
+    cell's chord minus the width (the largest distance of a curve point of the cell from
+    its chord, e.g. from the convex hull). ``cell_length`` must not under-estimate the arc
+    length; by default it is 1.01 x the quadrature of the speed. In every other cell the
+    minimum of f(u) = |s(u) - p|^2 is sought by safeguarded Newton on f' = 0: bracketed by
+    bisection where f' changes sign from - to + across the cell, else projected Newton
+    clamped to the cell. The result is the least distance met, never worse than the
+    nearest sample (so the end points u = samples[0], samples[-1] always count).
+
+    ``jet(u)`` may return (s, s', s'') in one call; by default ``curve.at`` thrice.
     """
     pts = np.atleast_2d(np.asarray(points, dtype=float))
-    samples = np.asarray(samples, dtype=float)
-    s = curve.at(samples, 0)
-    m = len(samples)
+    grid = np.asarray(samples, dtype=float)
+    if len(pts) == 0:
+        return np.zeros(0)
+    jet = jet or _jet2(curve)
+    s, d1, _ = jet(grid)
+    m = len(grid)
+    if m == 1:
+        return np.linalg.norm(pts - s[0], axis=1)
+    if cell_length is None:
+        cell_length = 1.01 * cell_lengths(curve, grid)
+    half = 0.5 * np.asarray(cell_length, dtype=float)
+    chord = s[1:] - s[:-1]
+    cc = (chord * chord).sum(axis=1)
     out = np.empty(len(pts))
-    chunk = max(1, 2_000_000 // max(m, 1))
-    for k in range(0, len(pts), chunk):
-        p = pts[k : k + chunk]
-        d2 = ((p[:, None, :] - s[None, :, :]) ** 2).sum(axis=2)
-        j = d2.argmin(axis=1)
-        best = np.sqrt(d2[np.arange(len(p)), j])
-        lo = samples[np.maximum(j - 1, 0)]
-        hi = samples[np.minimum(j + 1, m - 1)]
-        u = samples[j]
-        for _ in range(12):
-            r = curve.at(u, 0) - p
-            d1 = curve.at(u, 1)
-            d2u = curve.at(u, 2)
-            f = (d1 * r).sum(axis=1)
-            fp = (d2u * r).sum(axis=1) + (d1 * d1).sum(axis=1)
-            step = np.divide(f, fp, out=np.zeros_like(f), where=fp > 0)
-            u = np.clip(u - step, lo, hi)
-        d = np.linalg.norm(curve.at(u, 0) - p, axis=1)
-        out[k : k + chunk] = np.minimum(d, best)
+    chunk = max(1, 1_000_000 // m)
+    for k0 in range(0, len(pts), chunk):
+        p = pts[k0 : k0 + chunk]
+        diff = s[None, :, :] - p[:, None, :]  # (n, m, 3)
+        d = np.sqrt((diff * diff).sum(axis=2))
+        best = d.min(axis=1)
+        lb = np.minimum(d[:, :-1], d[:, 1:]) - half[None, :]
+        if cell_width is not None:
+            rel = p[:, None, :] - s[None, :-1, :]
+            t = np.clip(np.divide((rel * chord[None]).sum(axis=2), cc[None, :],
+                                  out=np.zeros(rel.shape[:2]), where=cc[None, :] > 0), 0.0, 1.0)
+            to_chord = np.linalg.norm(rel - t[:, :, None] * chord[None], axis=2)
+            lb = np.maximum(lb, to_chord - np.asarray(cell_width, dtype=float)[None, :])
+        g = (d1[None, :, :] * diff).sum(axis=2)  # f'/2 = s'.(s - p) at the samples
+        row, cell = np.nonzero(lb <= best[:, None])
+        found = _refine(jet, p[row], grid[cell], grid[cell + 1], g[row, cell], g[row, cell + 1])
+        np.minimum.at(best, row, found)
+        out[k0 : k0 + chunk] = best
     return out
+
+
+def _refine(jet, q, lo, hi, g_lo, g_hi) -> np.ndarray:
+    """Least |s(u) - q| met by safeguarded Newton on s'.(s - q) = 0 in each cell [lo, hi].
+
+    Where s'.(s - q) goes from - to + across the cell a root is bracketed: Newton steps that
+    leave the bracket or do not halve the previous step become bisections. Elsewhere Newton
+    is clamped to the cell, heading downhill to its end where f is not convex there.
+    """
+    best = np.full(len(q), np.inf)
+    bracketed = (g_lo < 0.0) & (g_hi > 0.0)
+    a, b = lo.astype(float), hi.astype(float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        start = np.where(bracketed, lo - g_lo * (hi - lo) / (g_hi - g_lo), 0.5 * (lo + hi))
+    x = np.where((start >= lo) & (start <= hi), start, 0.5 * (lo + hi))
+    step_old = hi - lo
+    live = np.arange(len(q))
+    for _ in range(_NEWTON_STEPS):
+        c0, c1, c2 = jet(x)
+        r = c0 - q[live]
+        best[live] = np.minimum(best[live], np.sqrt((r * r).sum(axis=1)))
+        f1 = (c1 * r).sum(axis=1)
+        f2 = (c2 * r).sum(axis=1) + (c1 * c1).sum(axis=1)
+        br = bracketed[live]
+        a = np.where(br & (f1 < 0.0), x, a)
+        b = np.where(br & (f1 > 0.0), x, b)
+        convex = f2 > 0.0
+        newton = np.where(convex, x - np.divide(f1, f2, out=np.zeros_like(f1), where=convex),
+                          np.where(f1 < 0.0, b, a))
+        step = np.abs(newton - x)
+        bisect = br & ((newton <= a) | (newton >= b) | (step > 0.5 * step_old))
+        nxt = np.where(bisect, 0.5 * (a + b), np.clip(newton, a, b))
+        # a minimum at a cell end (f' pointing out of the cell) or a critical point: done
+        settled = (f1 == 0.0) | (~br & (((x <= a) & (f1 >= 0.0)) | ((x >= b) & (f1 <= 0.0))))
+        nxt = np.where(settled, x, nxt)
+        step_old = np.where(bisect, 0.5 * (b - a), step)
+        keep = np.abs(nxt - x) > 4e-16 * np.maximum(1.0, np.abs(x))
+        if not np.any(keep):
+            break
+        live, x, a, b, step_old = live[keep], nxt[keep], a[keep], b[keep], step_old[keep]
+    else:
+        r = jet(x)[0] - q[live]
+        best[live] = np.minimum(best[live], np.sqrt((r * r).sum(axis=1)))
+    return best

@@ -18,10 +18,28 @@ from gcodetraj.spline.bspline import bezier_pieces
 _BOUND_MARGIN = 1e-12  # relative slack so rounding in at() never exceeds a bound
 _MAX_SPLIT_DEPTH = 60
 _RATIONAL_SPLITS = 8  # sub-intervals per piece for the derivative bounds of a rational curve
+# distance cells: every control-polygon leg within this angle of the cell's chord ...
+_CELL_COS = float(np.cos(np.radians(10.0)))
+_CELLS_PER_LENGTH = 64  # ... and each cell's polygon at most 1/64 of the whole polygon's length
+_MAX_CELL_DEPTH = 40  # halvings of one Bezier piece (only a cusp needs that many)
 
 
 def _project(hom: np.ndarray) -> np.ndarray:
     return hom[..., :3] / hom[..., 3:]
+
+
+def _polygon_length(points: np.ndarray) -> np.ndarray:
+    """Control-polygon lengths of many pieces (k, n, 3) -> (k,): bounds of their arc length."""
+    return np.linalg.norm(np.diff(points, axis=1), axis=2).sum(axis=1)
+
+
+def _chord_deviations(points: np.ndarray) -> np.ndarray:
+    """_chord_deviation of many pieces at once: points (k, n, 3) -> (k,)."""
+    a, d = points[:, :1], points[:, -1:] - points[:, :1]
+    dd = (d * d).sum(axis=2)
+    t = np.clip(np.divide(((points - a) * d).sum(axis=2), dd, out=np.zeros(points.shape[:2]),
+                          where=dd > 0), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, :, None] * d), axis=2).max(axis=1)
 
 
 def _chord_deviation(points: np.ndarray) -> float:
@@ -62,6 +80,7 @@ class Spline(Segment):
         self._hodographs = [None] + [
             np.stack([bezier.hodograph(p, k) for p in self._pieces]) for k in (1, 2, 3)]
         self._table = None
+        self._cells = None
 
     @property
     def start(self) -> np.ndarray:
@@ -96,22 +115,31 @@ class Spline(Segment):
             out.append(np.einsum("np,npd->nd", basis, ctrl) / width[:, None] ** k)
         return out
 
-    def at(self, u, order: int = 0) -> np.ndarray:
-        u = np.atleast_1d(np.asarray(u, dtype=float))
+    def _jet(self, u: np.ndarray, order: int) -> list[np.ndarray]:
+        """Derivatives 0..order of the curve at each u; each (len(u), 3).
+
+        Inside a knot span the quotient rule of C = A / w. At an interior knot the span to the
+        right is used (one-sided: a degree-p curve is only C^(p-1) at a simple knot, so orders
+        p and up jump there); u = 1 uses the last span. Orders above the degree vanish only
+        for equal weights: a rational span has non-zero derivatives of every order.
+        """
         h = self._homogeneous(u, order)
         a = [x[:, :3] for x in h]
         w = [x[:, 3:] for x in h]
-        # quotient rule for C = A / w
-        c0 = a[0] / w[0]
-        if order == 0:
-            return c0
-        c1 = (a[1] - w[1] * c0) / w[0]
-        if order == 1:
-            return c1
-        c2 = (a[2] - 2.0 * w[1] * c1 - w[2] * c0) / w[0]
-        if order == 2:
-            return c2
-        return (a[3] - 3.0 * w[1] * c2 - 3.0 * w[2] * c1 - w[3] * c0) / w[0]
+        c = [a[0] / w[0]]
+        if order >= 1:
+            c.append((a[1] - w[1] * c[0]) / w[0])
+        if order >= 2:
+            c.append((a[2] - 2.0 * w[1] * c[1] - w[2] * c[0]) / w[0])
+        if order >= 3:
+            c.append((a[3] - 3.0 * w[1] * c[2] - 3.0 * w[2] * c[1] - w[3] * c[0]) / w[0])
+        return c
+
+    def at(self, u, order: int = 0) -> np.ndarray:
+        if not 0 <= order <= 3:
+            raise ValueError(f"derivative order {order} outside 0..3")
+        u = np.atleast_1d(np.asarray(u, dtype=float))
+        return self._jet(u, order)[order]
 
     def _length_table(self):
         if self._table is None:
@@ -154,7 +182,11 @@ class Spline(Segment):
             for k in (1, 2, 3):  # rounding of the de Casteljau steps, at the piece's scale
                 scale = np.abs(self._hodographs[k][j]).max() / (b - a) ** k / self._w.min()
                 slack[k - 1] = np.maximum(slack[k - 1], 1e-13 * scale)
-        return out * (1.0 + _BOUND_MARGIN) + slack
+        # at() is one-sided at a knot: u1 on an interior knot is evaluated on the span to its
+        # right, which the spans above do not cover
+        ends = np.array([u0, u1])
+        exact = np.abs(np.stack(self._jet(ends, 3)[1:])).max(axis=1)
+        return np.maximum(out, exact) * (1.0 + _BOUND_MARGIN) + slack
 
     def _piece_bounds(self, j: int, t0: float, t1: float) -> np.ndarray:
         """Bounds on [t0, t1] of Bezier piece j. Derivative coefficients are restricted from
@@ -204,12 +236,61 @@ class Spline(Segment):
                 stack.append((a, mid, left, depth + 1))
         return out
 
+    def _distance_cells(self):
+        """Parameters cutting the curve into nearly straight cells, with certified bounds.
+
+        Each Bezier piece is halved (de Casteljau, all pieces at once) until every leg of a
+        cell's control polygon is within 10 degrees of its chord and the polygon is at most
+        1/64 of the whole polygon's length. By variation diminishing the cell then cannot
+        turn or double back by more than that, and (positive weights) it lies in the hull of
+        its control points, so the polygon length bounds its arc length and the control
+        points' largest distance from the chord bounds its distance from the chord.
+        Returns (grid, lengths, widths).
+        """
+        if self._cells is not None:
+            return self._cells
+        br = self._breaks
+        hom = np.asarray(self._pieces, dtype=float)
+        pts = _project(hom)
+        total = float(_polygon_length(pts).sum())
+        scale = float(np.abs(self._ctrl).max(initial=0.0))
+        tiny = 1e-12 * max(1.0, scale)
+        max_len = total / _CELLS_PER_LENGTH
+        a, b = br[:-1].astype(float), br[1:].astype(float)
+        found = []
+        for depth in range(_MAX_CELL_DEPTH + 1):
+            pts = _project(hom)
+            legs = np.diff(pts, axis=1)
+            lengths = np.linalg.norm(legs, axis=2)
+            poly = lengths.sum(axis=1)
+            chord = pts[:, -1] - pts[:, 0]
+            clen = np.linalg.norm(chord, axis=1)
+            along = (legs * chord[:, None, :]).sum(axis=2)
+            straight = (clen > 0.0) & np.all(along >= _CELL_COS * lengths * clen[:, None], axis=1)
+            done = (poly <= tiny) | (straight & (poly <= max_len)) | (depth == _MAX_CELL_DEPTH)
+            found.append((a[done], poly[done], _chord_deviations(pts[done])))
+            if np.all(done):
+                break
+            left, right = bezier.halves(hom[~done])
+            mid = 0.5 * (a[~done] + b[~done])
+            hom = np.concatenate([left, right])
+            a, b = np.concatenate([a[~done], mid]), np.concatenate([mid, b[~done]])
+        u0 = np.concatenate([f[0] for f in found])
+        order = np.argsort(u0, kind="stable")
+        grid = np.append(u0[order], br[-1])
+        lengths = np.concatenate([f[1] for f in found])[order]
+        widths = np.concatenate([f[2] for f in found])[order]
+        # rounding of the subdivision, at the curve's scale
+        self._cells = (grid, lengths * (1.0 + 1e-9) + tiny, widths + tiny)
+        return self._cells
+
     def distance(self, points: np.ndarray) -> np.ndarray:
-        per_piece = 16 * self.degree
-        m = len(self._breaks) - 1
-        samples = np.unique(np.concatenate([
-            np.linspace(self._breaks[j], self._breaks[j + 1], per_piece + 1) for j in range(m)]))
-        return numeric.closest_distance(self, points, samples)
+        """Nearest distance to the curve: certified cells (see _distance_cells), then
+        safeguarded Newton in every cell whose lower bound does not exceed the nearest cell
+        end (numeric.closest_distance); u is kept in [0, 1] and the end points count."""
+        grid, lengths, widths = self._distance_cells()
+        return numeric.closest_distance(self, points, grid, cell_length=lengths,
+                                        cell_width=widths, jet=lambda u: self._jet(u, 2))
 
     def to_json(self) -> dict:
         return {

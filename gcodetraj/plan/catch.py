@@ -10,10 +10,11 @@ workspace) and bisection at the last feasible-to-infeasible change. No NLP is ne
 casadi: IPOPT on one variable with a non-convex feasible set could stop at a local answer.
 
 Limits hold everywhere by the hull: |q'(t)| <= max|c'| / T, |q''(t)| <= max|c''| / T^2, where
-c', c'' are the derivative control points in u (derivative_operator); joint ranges through the
-position control points.
+c', c'' are the Bezier points, per knot span, of the derivative control points in u
+(derivative_operator, then bezier_pieces); joint ranges through the position control points.
 
-Redundancy: the orientation phi at the catch is given, or chosen to minimise ||q_c - q_init||;
+Redundancy: the orientation phi at the catch is given, or chosen to minimise the joint effort
+(travel to the catch and catch velocity, scaled by the joint velocity limits, see _least_motion);
 it is held through the deceleration (phi_dot = 0 at the catch, phi_f = phi_c), so the gripper
 does not turn while it holds the object.
 """
@@ -25,10 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcodetraj.errors import InfeasibleError
+from gcodetraj.errors import InfeasibleError, VerificationError
 from gcodetraj.plan import arm3
 from gcodetraj.plan.catch_spec import CatchSpec
-from gcodetraj.spline.bspline import basis_matrix, derivative_operator
+from gcodetraj.spline.bspline import basis_matrix, bezier_pieces, derivative_operator
 
 DEGREE = 5
 SCAN_POINTS = 400  # grid over (0, t_ws]; feasible islands narrower than t_ws / 400 above it could be missed
@@ -143,6 +144,22 @@ class CatchResult:
             out["joints"][f"q{j + 1}"] = entry
         return out
 
+    def verify(self, cols: np.ndarray) -> None:
+        """Dense check of a sampled table and of the catch itself; VerificationError if anything fails."""
+        vmax, amax = np.array(self.spec.arm.vmax), np.array(self.spec.arm.amax)
+        slack = 1.0 + 1e-9
+        for j in range(3):
+            for name, col, lim in (("velocity", 3 + j, vmax[j]), ("acceleration", 6 + j, amax[j])):
+                peak = float(np.max(np.abs(cols[:, col])))
+                if peak > lim * slack:
+                    raise VerificationError(f"joint {j + 1} {name} {peak:.6g} exceeds its limit {lim:g}")
+        q, dq, _ = self.at([self.t_c])
+        links = self.spec.arm.links
+        miss = float(np.hypot(*(arm3.fk(links, q)[0] - self.spec.catch.position)))
+        vmiss = float(np.hypot(*(arm3.fk_velocity(links, q, dq)[0] - self.spec.catch.velocity)))
+        if miss > 1e-9 or vmiss > 1e-9:
+            raise VerificationError(f"the arm misses the catch by {miss:.3g} m, {vmiss:.3g} m/s")
+
     def worst_ratio(self) -> tuple[float, str]:
         vb, ab = self.hull_bounds()
         ratios = {f"joint {j + 1} velocity": vb[j] / self.spec.arm.vmax[j] for j in range(3)}
@@ -157,9 +174,18 @@ class CatchResult:
 
 
 def _hull(knots, ctrl, T):
-    d1 = derivative_operator(knots, DEGREE, 1) @ ctrl
-    d2 = derivative_operator(knots, DEGREE, 2) @ ctrl
-    return np.max(np.abs(d1), axis=0) / T, np.max(np.abs(d2), axis=0) / T**2
+    """Guaranteed max |q'(t)|, |q''(t)| per joint.
+
+    The derivative control points (derivative_operator) bound the derivative; their Bezier
+    points per knot span (bezier_pieces) bound it too and are tighter: with only 3 spans the
+    plain B-spline hull overestimates the peak velocity by about 50 %.
+    """
+    out = []
+    for r in (1, 2):
+        d = derivative_operator(knots, DEGREE, r) @ ctrl
+        pieces = bezier_pieces(d, knots[r:len(knots) - r], DEGREE - r)
+        out.append(np.max(np.abs(pieces), axis=(0, 1)) / T**r)
+    return out[0], out[1]
 
 
 def catch_pose(spec: CatchSpec) -> CatchPose:
@@ -176,7 +202,7 @@ def catch_pose(spec: CatchSpec) -> CatchPose:
                 f"catch point ({p[0]:g}, {p[1]:g}) m with orientation {phi:g} rad is out of reach: "
                 f"the wrist point misses the reach of links 1-2 by {excess:.4g} m")
     else:
-        phi, q = _least_motion(links, p, arm.elbow, q0)
+        phi, q = _least_motion(spec, p, q0)
     if abs(math.sin(q[1])) < SINGULAR_SIN_Q2:
         raise InfeasibleError(f"catch pose is singular (q2 = {q[1]:.6g} rad, elbow straight or folded): "
                               "the catch velocity cannot be mapped to joint velocities; give another catch.orientation")
@@ -184,16 +210,24 @@ def catch_pose(spec: CatchSpec) -> CatchPose:
     return CatchPose(float(phi), q, dq)
 
 
-def _least_motion(links, p, elbow, q0) -> tuple[float, np.ndarray]:
+def _least_motion(spec: CatchSpec, p, q0) -> tuple[float, np.ndarray]:
+    """phi minimising the joint effort to the catch, in units of what each joint can do.
+
+    cost = sum_j ((q_c - q_init) / (vmax t_c))^2 + (dq_c / vmax)^2: the travel and the catch
+    velocity together, so poses near a singularity (huge dq_c) are never chosen.
+    """
     from scipy.optimize import minimize_scalar
 
+    links, elbow = spec.arm.links, spec.arm.elbow
+    vmax, v = np.array(spec.arm.vmax), np.array([*spec.catch.velocity, 0.0])
     phis = np.linspace(-math.pi, math.pi, 721)[:-1]
 
     def cost(phi):
         q = arm3.ik(links, p, phi, elbow, near=q0)
-        if q is None or abs(math.sin(q[1])) < 10 * SINGULAR_SIN_Q2:
+        if q is None or abs(math.sin(q[1])) < SINGULAR_SIN_Q2:
             return math.inf
-        return float(np.sum((q - q0) ** 2))
+        dq = np.linalg.solve(arm3.jacobian(links, q), v)
+        return float(np.sum(((q - q0) / (vmax * spec.catch.time)) ** 2 + (dq / vmax) ** 2))
 
     costs = np.array([cost(phi) for phi in phis])
     if not np.isfinite(costs).any():
@@ -284,11 +318,7 @@ def plan_catch(spec: CatchSpec, decel_time: float | None = None) -> CatchResult:
     evals = [_evaluate(spec, pose, t) for t in grid]
     ok = [k for k, e in enumerate(evals) if e.ok]
     if not ok:
-        best = min(evals, key=lambda e: e.worst.ratio)
-        raise InfeasibleError(
-            f"no deceleration time makes the catch feasible (t_c = {spec.catch.time:g} s, "
-            f"t_d scanned over (0, {t_ws:.4g}] s); the least violation is at t_d = {best.t_d:.4g} s: "
-            f"{best.worst.detail} (ratio {best.worst.ratio:.3f})")
+        raise InfeasibleError(_infeasible_message(spec, evals, t_ws))
     k = ok[-1]
     if k == len(grid) - 1:
         return _result(spec, pose, evals[k], ws_side)
@@ -299,6 +329,19 @@ def plan_catch(spec: CatchSpec, decel_time: float | None = None) -> CatchResult:
         if hi.t_d - lo.t_d <= 1e-12 * hi.t_d:
             break
     return _result(spec, pose, lo, hi.worst.name)
+
+
+def _infeasible_message(spec, evals, t_ws) -> str:
+    # Rank by the joint limits where the spline exists: reach failures only say where the final point is.
+    solved = [e for e in evals if e.ctrl is not None] or evals
+    best = min(solved, key=lambda e: e.worst.ratio)
+    msg = (f"no deceleration time makes the catch feasible (t_c = {spec.catch.time:g} s, t_d scanned over "
+           f"(0, {t_ws:.4g}] s); the least violation is at t_d = {best.t_d:.4g} s: {best.worst.detail} "
+           f"(ratio {best.worst.ratio:.3f})")
+    unreachable = [e.t_d for e in evals if e.ctrl is None]
+    if unreachable and best.ctrl is not None:
+        msg += f"; from t_d = {min(unreachable):.4g} s on the final point is out of reach"
+    return msg
 
 
 def _result(spec, pose, ev: _Eval, active: str) -> CatchResult:

@@ -1,0 +1,55 @@
+"""Write the two figures of a compiled table: STEM-path.FMT and STEM-motion.FMT."""
+
+from __future__ import annotations
+
+import os
+
+from gcodetraj.emit.atomic import atomic_write
+from gcodetraj.errors import GcodetrajError
+
+FORMATS = ("png", "svg")
+
+
+def _title(program_path: str, table, tolerance_mm: float) -> str:
+    meta = table.meta
+    mode = meta.get("mode", "coupled")
+    tol = meta.get("tolerance_mm", tolerance_mm)
+    return f"{os.path.basename(program_path)} — mode {mode}, tolerance {float(tol):g} mm"
+
+
+def render_plots(program_path: str, table_path: str, config, outdir: str | None = None, fmt: str = "png",
+                 start=(0.0, 0.0, 0.0)) -> list[str]:
+    """Draw (a) geometry and path with zooms and (b) v, a, j and speed; returns the files written."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise GcodetrajError("plot needs matplotlib: pip install 'gcodetraj[plot]'") from None
+    matplotlib.use("Agg", force=True)
+    from gcodetraj.api import verification_limits
+    from gcodetraj.emit.table_csv import read_csv
+    from gcodetraj.emit.table_npz import read_npz
+    from gcodetraj.gcode.load import load_program
+    from gcodetraj.plan.pieces import tolerance_of
+    from gcodetraj.plot.kinematics import kinematics_figure
+    from gcodetraj.plot.path import path_figure
+
+    if fmt not in FORMATS:
+        raise GcodetrajError(f"plot format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    program = load_program(program_path, start)
+    table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
+    if not len(table) or not program.segments:
+        raise GcodetrajError("nothing to plot: the program has no motion or the table no rows")
+    outdir = outdir or os.path.dirname(os.path.abspath(table_path))
+    os.makedirs(outdir, exist_ok=True)
+    title = _title(program_path, table, config.planner.tolerance)
+    stem = os.path.splitext(os.path.basename(table_path))[0]
+    figures = {"path": path_figure(program, table, tolerance_of(config.planner), title),
+               "motion": kinematics_figure(program, table, verification_limits(config), title)}
+    written = []
+    for name, fig in figures.items():
+        path = os.path.join(outdir, f"{stem}-{name}.{fmt}")
+        meta = {"Date": None} if fmt == "svg" else {"Software": None}
+        with matplotlib.rc_context({"svg.hashsalt": "gcodetraj"}), atomic_write(path, "wb") as f:
+            fig.savefig(f, format=fmt, metadata=meta)
+        written.append(path)
+    return written
