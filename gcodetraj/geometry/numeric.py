@@ -80,10 +80,12 @@ def closest_distance(curve, points, samples, cell_length=None, cell_width=None,
     cell's chord minus the width (the largest distance of a curve point of the cell from
     its chord, e.g. from the convex hull). ``cell_length`` must not under-estimate the arc
     length; by default it is 1.01 x the quadrature of the speed. In every other cell the
-    minimum of f(u) = |s(u) - p|^2 is sought by safeguarded Newton on f' = 0: bracketed by
-    bisection where f' changes sign from - to + across the cell, else projected Newton
-    clamped to the cell. The result is the least distance met, never worse than the
-    nearest sample (so the end points u = samples[0], samples[-1] always count).
+    minimum of f(u) = |s(u) - p|^2 is sought by safeguarded Newton on f' = 0 (``_refine``).
+    The result is the least distance met, never worse than the nearest sample (so the end
+    points u = samples[0], samples[-1] always count).
+
+    The screening uses expanded squares (BLAS) with a margin for their rounding; every
+    distance returned is computed directly.
 
     ``jet(u)`` may return (s, s', s'') in one call; by default ``curve.at`` thrice.
     """
@@ -99,25 +101,37 @@ def closest_distance(curve, points, samples, cell_length=None, cell_width=None,
     if cell_length is None:
         cell_length = 1.01 * cell_lengths(curve, grid)
     half = 0.5 * np.asarray(cell_length, dtype=float)
-    chord = s[1:] - s[:-1]
+    width = None if cell_width is None else np.asarray(cell_width, dtype=float)
+    centre = 0.5 * (s.max(axis=0) + s.min(axis=0))
+    sc = s - centre
+    ss = (sc * sc).sum(axis=1)
+    chord = sc[1:] - sc[:-1]
     cc = (chord * chord).sum(axis=1)
+    a_dot_chord = (sc[:-1] * chord).sum(axis=1)
     out = np.empty(len(pts))
-    chunk = max(1, 1_000_000 // m)
+    chunk = max(1, 2_000_000 // m)
     for k0 in range(0, len(pts), chunk):
         p = pts[k0 : k0 + chunk]
-        diff = s[None, :, :] - p[:, None, :]  # (n, m, 3)
-        d = np.sqrt((diff * diff).sum(axis=2))
-        best = d.min(axis=1)
+        q = p - centre
+        qq = (q * q).sum(axis=1)
+        d2 = np.maximum(qq[:, None] - 2.0 * (q @ sc.T) + ss[None, :], 0.0)
+        # rounding of the expanded squares, as a distance
+        margin = 4.0 * np.sqrt(1e-13 * (qq.max() + ss.max())) + 1e-300
+        j = d2.argmin(axis=1)
+        d = np.sqrt(d2)
         lb = np.minimum(d[:, :-1], d[:, 1:]) - half[None, :]
-        if cell_width is not None:
-            rel = p[:, None, :] - s[None, :-1, :]
-            t = np.clip(np.divide((rel * chord[None]).sum(axis=2), cc[None, :],
-                                  out=np.zeros(rel.shape[:2]), where=cc[None, :] > 0), 0.0, 1.0)
-            to_chord = np.linalg.norm(rel - t[:, :, None] * chord[None], axis=2)
-            lb = np.maximum(lb, to_chord - np.asarray(cell_width, dtype=float)[None, :])
-        g = (d1[None, :, :] * diff).sum(axis=2)  # f'/2 = s'.(s - p) at the samples
-        row, cell = np.nonzero(lb <= best[:, None])
-        found = _refine(jet, p[row], grid[cell], grid[cell + 1], g[row, cell], g[row, cell + 1])
+        if width is not None:
+            rc = q @ chord.T - a_dot_chord[None, :]  # (p - a).chord
+            t = np.clip(np.divide(rc, cc[None, :], out=np.zeros_like(rc), where=cc[None, :] > 0),
+                        0.0, 1.0)
+            to_chord = np.sqrt(np.maximum(d2[:, :-1] - 2.0 * t * rc + t * t * cc[None, :], 0.0))
+            lb = np.maximum(lb, to_chord - width[None, :])
+        row, cell = np.nonzero(lb <= d[np.arange(len(p)), j][:, None] + margin)
+        best = np.linalg.norm(s[j] - p, axis=1)  # the nearest sample, directly
+        qr = p[row]
+        g_lo = (d1[cell] * (s[cell] - qr)).sum(axis=1)  # f'/2 = s'.(s - p) at the cell ends
+        g_hi = (d1[cell + 1] * (s[cell + 1] - qr)).sum(axis=1)
+        found = _refine(jet, qr, grid[cell], grid[cell + 1], g_lo, g_hi)
         np.minimum.at(best, row, found)
         out[k0 : k0 + chunk] = best
     return out

@@ -56,7 +56,8 @@ def _objective(x, n_spans):
 
 
 _OPTS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 600,
-         "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6}
+         "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6,
+         "ipopt.bound_relax_factor": 0.0}  # sqrt(A) needs A > 0 at every iterate
 
 
 @lru_cache(maxsize=32)
