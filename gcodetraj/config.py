@@ -124,17 +124,21 @@ def _first_message(err: ValidationError) -> str:
     return f"{where}: {msg}" if where and where not in msg else msg
 
 
+def read_toml(path, what: str) -> dict:
+    """A TOML file as a dict; unreadable or malformed files are a ConfigError naming the file."""
+    name = str(path)
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ConfigError(f"cannot read the {what}: {e.strerror}", SourceSpot(name)) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{what} is not valid TOML: {e}", SourceSpot(name)) from None
+
+
 def load_machine(path: str | None, overrides: dict | None = None) -> MachineConfig:
     """Read a machine file (or the defaults) and apply flag overrides {"limits": {...}, "planner": {...}}."""
-    data: dict = {}
     source = path or "<command line>"
-    if path is not None:
-        try:
-            data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-        except OSError as e:
-            raise ConfigError(f"cannot read machine file: {e.strerror}", SourceSpot(path)) from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-            raise ConfigError(f"machine file is not valid TOML: {e}", SourceSpot(path)) from None
+    data: dict = read_toml(path, "machine file") if path is not None else {}
     for section, values in (overrides or {}).items():
         merged = dict(data.get(section, {}))
         merged.update({k: v for k, v in values.items() if v is not None})

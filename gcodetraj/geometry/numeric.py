@@ -165,7 +165,8 @@ def _refine(jet, q, lo, hi, g_lo, g_hi) -> np.ndarray:
         newton = np.where(convex, x - np.divide(f1, f2, out=np.zeros_like(f1), where=convex),
                           np.where(f1 < 0.0, b, a))
         step = np.abs(newton - x)
-        bisect = br & ((newton <= a) | (newton >= b) | (step > 0.5 * step_old))
+        # the slowness test ignores steps at the rounding level, where Newton has converged
+        bisect = br & ((newton <= a) | (newton >= b) | (step > 0.5 * step_old + 1e-14))
         nxt = np.where(bisect, 0.5 * (a + b), np.clip(newton, a, b))
         # a minimum at a cell end (f' pointing out of the cell) or a critical point: done
         settled = (f1 == 0.0) | (~br & (((x <= a) & (f1 >= 0.0)) | ((x >= b) & (f1 <= 0.0))))

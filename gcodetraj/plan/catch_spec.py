@@ -6,13 +6,11 @@ Every message names the quantity, the joint or axis, the value and the accepted 
 from __future__ import annotations
 
 import math
-import tomllib
-from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-from gcodetraj.config import _first_message
+from gcodetraj.config import _first_message, read_toml
 from gcodetraj.errors import ConfigError, SourceSpot
 
 JOINTS = ("1", "2", "3")
@@ -195,14 +193,7 @@ class CatchSpec(_Strict):
 
 def load_catch_spec(path) -> CatchSpec:
     """Read and validate a catch specification; any defect is a ConfigError naming the file."""
-    name = str(path)
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as e:
-        raise ConfigError(f"cannot read the catch specification: {e.strerror}", SourceSpot(name)) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise ConfigError(f"catch specification is not valid TOML: {e}", SourceSpot(name)) from None
-    return parse_catch_spec(data, name)
+    return parse_catch_spec(read_toml(path, "catch specification"), str(path))
 
 
 def parse_catch_spec(data: dict, source: str = "<catch spec>") -> CatchSpec:
