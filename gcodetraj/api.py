@@ -64,7 +64,6 @@ def _report(program, config, plan, table, check, wall) -> dict:
     return {
         "format": "gcodetraj-report-1",
         "source": os.path.basename(program.file),
-        "mode": "coupled",
         "motion_time_s": float(plan.trajectory.duration),
         "block_durations_s": _block_durations(plan.trajectory),
         "max_ratio": ratio,
@@ -81,22 +80,38 @@ def _report(program, config, plan, table, check, wall) -> dict:
     }
 
 
+MODES = ("coupled", "exact", "grid")
+
+
+def _plan(program, config, mode: str, progress):
+    if mode == "coupled":
+        from gcodetraj.plan.coupled import plan_coupled
+
+        return plan_coupled(program, config, progress)
+    from gcodetraj.plan.exact import plan_exact
+
+    return plan_exact(program, config, method="hull" if mode == "exact" else "grid")
+
+
 def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
-                    progress: Callable[[int, int], None] | None = None) -> CompileResult:
+                    progress: Callable[[int, int], None] | None = None, mode: str = "coupled") -> CompileResult:
     """Load, plan, sample and densely check a program. Raises GcodetrajError on any failure.
 
-    ``progress(done_pieces, total_pieces)`` is passed on to the planner."""
+    ``mode``: "coupled" (reshape within the tolerance, the default), "exact" (time-optimal along
+    the unchanged path) or "grid" (the thesis's grid-only baseline, for comparison; its tables
+    usually fail the dense check). ``progress(done_pieces, total_pieces)`` goes to the planner."""
     from gcodetraj.emit.sample import sample
     from gcodetraj.gcode.load import load_program
-    from gcodetraj.plan.coupled import plan_coupled
     from gcodetraj.plan.pieces import tolerance_of
     from gcodetraj.verify import verify_table
 
+    if mode not in MODES:
+        raise GcodetrajError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
     t0 = time.perf_counter()
     program = load_program(path, start)
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
-    plan = plan_coupled(program, config, progress)
+    plan = _plan(program, config, mode, progress)
     table = sample(plan.trajectory, config.planner.period, os.path.basename(path))
     check = verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
     if not check.ok:
@@ -105,7 +120,8 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
                                 + "\n".join(f"  {c.name}: {c.where} {c.detail}" for c in bad), SourceSpot(path))
     wall = time.perf_counter() - t0
     report = _report(program, config, plan, table, check, wall)
-    table.meta.update({"mode": "coupled", "tolerance_mm": config.planner.tolerance})
+    report["mode"] = mode
+    table.meta.update({"mode": mode, "tolerance_mm": config.planner.tolerance})
     return CompileResult(program, plan.trajectory, table, check, report)
 
 
