@@ -6,8 +6,8 @@
 Runs `gcodetraj compile PROGRAMS -o DIR -q --jobs N` as a fresh process (so the figure
 includes start-up and, for N > 1, the worker pool), best of --rounds, and checks that both
 runs wrote byte-identical tables. The copies have distinct names, so every program is really
-compiled. The CPU time (this run and its workers; RUSAGE_CHILDREN covers reaped worker
-processes) tells the work done from the wall time, which other load on the machine distorts.
+compiled. The load average printed beside each figure shows how busy the machine was: other load
+distorts the ratio (on 2 CPUs, 2 workers can at best double the rate).
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import filecmp
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -26,18 +25,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def batch(programs: list[Path], out: Path, jobs: int) -> tuple[float, float]:
-    """(wall s, CPU s of the run and its workers)."""
+def batch(programs: list[Path], out: Path, jobs: int) -> float:
     cmd = [sys.executable, "-m", "gcodetraj", "compile", *map(str, programs), "-o", str(out), "-q", "--jobs", str(jobs)]
-    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     wall = time.perf_counter() - t0
-    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)
     if res.returncode != 0:
         sys.exit(f"batch failed:\n{res.stdout}\n{res.stderr}")
-    return wall, cpu
+    return wall
 
 
 def main() -> None:
@@ -55,10 +50,11 @@ def main() -> None:
                 shutil.copy(s, programs[-1])
         rate = {}
         for jobs in (1, 2):
-            wall, cpu = min(batch(programs, tmp / f"out{jobs}", jobs) for _ in range(args.rounds))
+            load = os.getloadavg()[0]
+            wall = min(batch(programs, tmp / f"out{jobs}", jobs) for _ in range(args.rounds))
             rate[jobs] = 60.0 * len(programs) / wall
             print(f"--jobs {jobs}: {len(programs)} programs in {wall:6.2f} s = {rate[jobs]:6.1f} programs/min "
-                  f"(CPU {cpu:6.2f} s, {os.cpu_count()} CPUs here)")
+                  f"({os.cpu_count()} CPUs, load average {load:.2f} before)")
             print(f"    $ gcodetraj compile {' '.join(p.name for p in programs[:2])} ... -o out -q --jobs {jobs}")
         same = all(filecmp.cmp(tmp / "out1" / (p.stem + ".csv"), tmp / "out2" / (p.stem + ".csv"), shallow=False)
                    for p in programs)

@@ -39,6 +39,7 @@ class Job:
     report: str | None
     fmt: str = "csv"
     columns: tuple[str, ...] = ("x", "y", "z")
+    mode: str = "coupled"  # planner mode, see gcodetraj.api.compile_program
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,7 @@ def _abs(path: str) -> str:
     return path if path == "-" else os.path.abspath(path)
 
 
-def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z")) -> list[Job]:
+def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z"), mode="coupled") -> list[Job]:
     """One Job per program with its table and report paths (rule in the module notes)."""
     ext = EXTENSIONS[fmt]
     stem = lambda p: os.path.splitext(os.path.basename(p))[0]  # noqa: E731
@@ -75,7 +76,7 @@ def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z")) -> l
         rep = None
         if report is not None:
             rep = os.path.join(report, stem(prog) + ".json") if several or os.path.isdir(report) else report
-        jobs.append(Job(prog, _abs(prog), _abs(out), rep and _abs(rep), fmt, tuple(columns)))
+        jobs.append(Job(prog, _abs(prog), _abs(out), rep and _abs(rep), fmt, tuple(columns), mode))
     seen: dict[str, str] = {}
     for job in jobs:
         for path in (job.output, job.report):
@@ -102,7 +103,7 @@ def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None) -> Outcome:
     try:
         from gcodetraj.api import compile_program, write_outputs
 
-        result = compile_program(job.source, config, tuple(start), progress)
+        result = compile_program(job.source, config, tuple(start), progress, job.mode)
         if job.fmt == "halstreamer":
             from gcodetraj.emit.halstreamer import write_halstreamer
             from gcodetraj.emit.report import write_report

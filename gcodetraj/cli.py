@@ -183,10 +183,13 @@ def _columns(ctx, param, value):
 @click.option("--jobs", "-j", "workers", type=click.IntRange(min=1), default=1, show_default=True,
               help="Programs compiled in parallel (worker processes); 1 = in this process.")
 @click.option("--scheduler", help="Run on a Dask cluster: tcp://HOST:PORT of its scheduler.")
+@click.option("--mode", type=click.Choice(["coupled", "exact", "grid"]), default="coupled", show_default=True,
+              help="Planner: coupled (reshape within the tolerance), exact (along the unchanged path), "
+                   "grid (the thesis baseline, for comparison).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 @_reported
 def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt, columns, report_path,
-            workers, scheduler, quiet):
+            workers, scheduler, mode, quiet):
     from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
     from gcodetraj.progress import progress_bar, wanted
 
@@ -196,7 +199,7 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
         raise click.UsageError("-o - (standard output) cannot be used with --scheduler")
     config = _config(machine, vmax, amax, jmax, tol, period)
     try:
-        jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"))
+        jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"), mode)
     except BatchUsageError as e:
         raise click.UsageError(str(e)) from None
     bar = wanted(quiet)

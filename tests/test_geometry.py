@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import math
+import os
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from gcodetraj.errors import ConfigError
+from gcodetraj.errors import ConfigError, ProgramErrors
+from gcodetraj.gcode.load import load_program
 from gcodetraj.geometry.arc import Arc, sweep_from_rotation
 from gcodetraj.geometry.base import PathControl
 from gcodetraj.geometry.line import Line
@@ -297,3 +301,147 @@ def test_line_json_and_bounds():
                               "end": [4.0, -2.0, 5.0]}
     assert line.derivative_bounds(0.2, 0.4).tolist() == [[3.0, 4.0, 2.0], [0, 0, 0], [0, 0, 0]]
     assert line.length == pytest.approx(math.sqrt(29))
+
+
+# ------------------------------------------------------------------ splines of the corpus
+
+REPO = Path(__file__).resolve().parents[1]
+CORPUS = Path(os.environ.get("GCODETRAJ_CORPUS", REPO.parent / "shared" / "corpus"))
+G5 = CORPUS / "linuxcnc" / "nc_files" / "nurbs" / "G5"
+NURBS_PROGRAMS = sorted(G5.glob("*.ngc")) if G5.is_dir() else []
+NO_CORPUS = f"NURBS corpus not found at {G5} (set GCODETRAJ_CORPUS)"
+SPLINE_PROGRAMS = [*NURBS_PROGRAMS, REPO / "samples" / "tut.ngc"]
+
+
+@lru_cache(maxsize=None)
+def program_splines(path: Path) -> tuple:
+    try:
+        program = load_program(str(path))
+    except ProgramErrors as e:  # Curva_Stella: LinuxCNC rejects it too (test_corpus.py)
+        pytest.skip(f"{path.name} is rejected: {str(e).splitlines()[0]}")
+    return tuple(s for s in program.segments if s.kind == "spline")
+
+
+def corpus_spline(name: str, line: int) -> Spline:
+    if not NURBS_PROGRAMS:
+        pytest.skip(NO_CORPUS)
+    (seg,) = [s for s in program_splines(G5 / name) if s.line == line]
+    return seg
+
+
+def away_from_knots(seg, u, gap):
+    """The u farther than gap from every knot (a stencil there would straddle a jump)."""
+    return u[np.abs(u[:, None] - np.unique(seg.knots)[None, :]).min(axis=1) > gap]
+
+
+def test_distance_near_the_end_of_a_closed_nurbs():
+    """trident line 17 ends where it starts: the nearest sample of a point at u = 0.998 was
+    u = 0, and Newton, kept to that sample's bracket, never reached the true foot (0.529 mm
+    off). Now every cell that could hold a nearer point is refined."""
+    seg = corpus_spline("trident-xy-yz-zx.ngc", 17)
+    assert np.allclose(seg.start, seg.end)
+    u = np.array([0.0, 1e-6, 1e-3, 0.5, 0.99, 0.995, 0.998, 0.999, 0.9999, 1 - 1e-9, 1.0])
+    assert seg.distance(seg.at(u)).max() <= 1e-9
+    # off the curve along the normal, by less than the radius of curvature: exactly the offset
+    v = np.array([0.002, 0.01, 0.5, 0.99, 0.998, 0.9995])
+    d1, d2 = seg.at(v, 1), seg.at(v, 2)
+    speed = np.linalg.norm(d1, axis=1)
+    curvature = np.linalg.norm(np.cross(d1, d2), axis=1) / speed**3
+    normal = np.column_stack([-d1[:, 1], d1[:, 0], np.zeros(len(v))]) / speed[:, None]  # XY
+    offset = 0.1 * np.minimum(1.0, 1.0 / curvature)
+    # to both sides; the start branch passes close by the end, so keep the offsets that no
+    # other part of the curve undercuts (one side at least of each u)
+    points = np.vstack([seg.at(v) + offset[:, None] * normal, seg.at(v) - offset[:, None] * normal])
+    offset = np.r_[offset, offset]
+    dense = seg.at(np.linspace(0, 1, 200001))
+    brute = np.sqrt(((points[:, None, :] - dense[None]) ** 2).sum(axis=2)).min(axis=1)
+    clear = brute >= offset - 1e-6
+    assert clear.reshape(2, -1).any(axis=0).all()
+    assert seg.distance(points[clear]) == pytest.approx(offset[clear], abs=1e-9)
+
+
+def test_third_derivative_of_a_rational_quadratic_at_its_knots():
+    """leto line 14 (weight 2 on its 4th point): c''' matches finite differences of c''
+    inside every span. At a simple knot a quadratic is only C1, so c'' jumps and a stencil
+    across the knot measures jump / 2h, not c'''; at() is one-sided there (the span to the
+    right). c''' is 0 only on the polynomial spans: the weight-2 point acts on [0.1, 0.4],
+    where the curve is rational and c''' is not 0."""
+    seg = corpus_spline("leto-xy.ngc", 14)
+    knots = np.unique(seg.knots)
+    u = away_from_knots(seg, np.linspace(0.0, 1.0, 1001)[1:-1], 1e-4)
+    h = 1e-6
+    fd = (seg.at(u + h, 2) - seg.at(u - h, 2)) / (2 * h)
+    exact = seg.at(u, 3)
+    assert np.abs(fd - exact).max() <= 1e-6 * np.abs(exact).max()
+    rational = (u > 0.1) & (u < 0.4)
+    assert np.abs(exact[~rational]).max() < 1e-6
+    assert np.abs(exact[rational]).max(axis=1).min() > 1.0
+    for k in knots[1:-1]:
+        assert seg.at(k, 3)[0] == pytest.approx(seg.at(k + 1e-9, 3)[0], rel=1e-6, abs=1e-6)
+        if 0.1 <= k <= 0.4:  # c'' jumps where the weights differ
+            assert np.abs(seg.at(k, 2)[0] - seg.at(np.nextafter(k, 0.0), 2)[0]).max() > 1.0
+    # the bound of an interval ending on a knot covers the one-sided value at() gives there
+    # (it used to cover the span to the left only: 0 for c''' on [0.05, 0.1])
+    for u0, u1 in [(0.05, 0.1), (0.35, 0.4), (0.2, knots[3]), (knots[3], 0.35)]:
+        bounds = seg.derivative_bounds(u0, u1)
+        ends = np.stack([np.abs(seg.at([u0, u1], k)).max(axis=0) for k in (1, 2, 3)])
+        assert np.all(ends <= bounds)
+
+
+@pytest.mark.parametrize("path", SPLINE_PROGRAMS, ids=lambda p: p.name)
+def test_corpus_splines(path):
+    """Every spline of the G5 NURBS programs and samples/tut.ngc: points on the curve are at
+    distance 0, points off it never farther than a dense sample; derivatives match central
+    differences away from knots; derivative_bounds bound dense samples."""
+    if path.parent == G5 and not NURBS_PROGRAMS:
+        pytest.skip(NO_CORPUS)
+    splines = program_splines(path)
+    assert splines
+    rng = np.random.default_rng(11)
+    for seg in splines:
+        knots = np.unique(seg.knots)
+        # on the curve: random u, and near and at both ends
+        u = np.r_[rng.uniform(0, 1, 300), 0.0, 1.0, rng.uniform(0, 1e-3, 10),
+                  1 - rng.uniform(0, 1e-3, 10)]
+        assert seg.distance(seg.at(u)).max() <= 1e-9, seg
+        # off the curve, against a dense polyline of it
+        dense = seg.at(np.linspace(0, 1, 20001))
+        lo, hi = dense.min(axis=0), dense.max(axis=0)
+        pad = 0.2 * np.maximum(hi - lo, 1.0)
+        points = np.vstack([rng.uniform(lo - pad, hi + pad, size=(15, 3)),
+                            seg.at(rng.uniform(0, 1, 15)) + rng.normal(size=(15, 3)) * pad / 20])
+        brute = np.sqrt(((points[:, None, :] - dense[None]) ** 2).sum(axis=2)).min(axis=1)
+        got = seg.distance(points)
+        assert np.all(got <= brute + 1e-12) and np.all(got >= brute - 1e-3 * pad.max()), seg
+        # derivatives against central differences, stencils clear of the knots
+        width = np.diff(knots).min()
+        h = 1e-4 * width
+        v = away_from_knots(seg, rng.uniform(0, 1, 200), 2 * h)
+        for k in (0, 1, 2):
+            fd = (seg.at(v + h, k) - seg.at(v - h, k)) / (2 * h)
+            exact = seg.at(v, k + 1)
+            assert np.abs(fd - exact).max() <= 1e-6 * max(1.0, np.abs(exact).max()), (seg, k)
+        # derivative bounds: random intervals, ones ending or starting on a knot, a point
+        inner = knots[1:-1] if len(knots) > 2 else np.array([0.5])
+        intervals = [(0.0, 1.0), *(tuple(np.sort(rng.uniform(0, 1, 2))) for _ in range(4)),
+                     (max(0.0, inner[0] - 0.3 * width), inner[0]),
+                     (inner[-1], min(1.0, inner[-1] + 0.3 * width)), (inner[0], inner[0])]
+        for interval in intervals:
+            bounds = seg.derivative_bounds(*interval)
+            assert worst_ratio(seg, *interval, bounds) <= 1.0, (seg, interval)
+
+
+@pytest.mark.parametrize("ctrl", [
+    [[0, 0, 0], [1, 0, 0], [0, 0, 0]],  # out and straight back: speed 0 at the turn
+    [[0, 0, 0], [1, 1, 0], [0, 1, 0], [1, 0, 0]],  # a cusp
+    [[0, 0, 0], [2, 2, 0], [-1, 2, 0], [1, 0, 0]],  # a loop
+], ids=["back", "cusp", "loop"])
+def test_distance_to_curves_that_double_back(ctrl):
+    seg = Spline(ctrl, len(ctrl) - 1, 1, 10.0, PC)
+    rng = np.random.default_rng(3)
+    assert seg.distance(seg.at(rng.uniform(0, 1, 500))).max() <= 1e-9
+    dense = seg.at(np.linspace(0, 1, 20001))
+    points = rng.uniform(dense.min(axis=0) - 0.5, dense.max(axis=0) + 0.5, size=(60, 3))
+    brute = np.sqrt(((points[:, None, :] - dense[None]) ** 2).sum(axis=2)).min(axis=1)
+    got = seg.distance(points)
+    assert np.all(got <= brute + 1e-12) and np.abs(got - brute).max() < 1e-5

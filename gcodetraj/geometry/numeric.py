@@ -116,7 +116,7 @@ def closest_distance(curve, points, samples, cell_length=None, cell_width=None,
         qq = (q * q).sum(axis=1)
         d2 = np.maximum(qq[:, None] - 2.0 * (q @ sc.T) + ss[None, :], 0.0)
         # rounding of the expanded squares, as a distance
-        margin = 4.0 * np.sqrt(1e-13 * (qq.max() + ss.max())) + 1e-300
+        margin = 4.0 * np.sqrt(1e-13 * (qq + ss.max())) + 1e-300
         j = d2.argmin(axis=1)
         d = np.sqrt(d2)
         lb = np.minimum(d[:, :-1], d[:, 1:]) - half[None, :]
@@ -126,7 +126,7 @@ def closest_distance(curve, points, samples, cell_length=None, cell_width=None,
                         0.0, 1.0)
             to_chord = np.sqrt(np.maximum(d2[:, :-1] - 2.0 * t * rc + t * t * cc[None, :], 0.0))
             lb = np.maximum(lb, to_chord - width[None, :])
-        row, cell = np.nonzero(lb <= d[np.arange(len(p)), j][:, None] + margin)
+        row, cell = np.nonzero(lb <= (d[np.arange(len(p)), j] + margin)[:, None])
         best = np.linalg.norm(s[j] - p, axis=1)  # the nearest sample, directly
         qr = p[row]
         g_lo = (d1[cell] * (s[cell] - qr)).sum(axis=1)  # f'/2 = s'.(s - p) at the cell ends
@@ -166,7 +166,7 @@ def _refine(jet, q, lo, hi, g_lo, g_hi) -> np.ndarray:
                           np.where(f1 < 0.0, b, a))
         step = np.abs(newton - x)
         # the slowness test ignores steps at the rounding level, where Newton has converged
-        bisect = br & ((newton <= a) | (newton >= b) | (step > 0.5 * step_old + 1e-14))
+        bisect = br & ((newton < a) | (newton > b) | (step > 0.5 * step_old + 1e-14))
         nxt = np.where(bisect, 0.5 * (a + b), np.clip(newton, a, b))
         # a minimum at a cell end (f' pointing out of the cell) or a critical point: done
         settled = (f1 == 0.0) | (~br & (((x <= a) & (f1 >= 0.0)) | ((x >= b) & (f1 <= 0.0))))

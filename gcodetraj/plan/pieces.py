@@ -36,6 +36,8 @@ class Piece:
     stop_after: bool = False  # the machine must be at rest at b
     dwell_after: float = 0.0  # seconds held at b
     stop_line: int = 0  # source line of the stop or dwell at b
+    straight: bool = False  # a single programmed line: only its ends may leave the chord
+    flat: tuple[bool, bool, bool] = (False, False, False)  # axes this piece and its neighbours keep still
 
     @property
     def length(self) -> float:
@@ -66,7 +68,8 @@ def _chords(seg: Segment, tol: float) -> list[Piece]:
         a, b = seg.at(np.array([cp.u0, cp.u1]))
         if np.linalg.norm(b - a) <= 1e-9:
             continue
-        out.append(Piece(a, b, tol - cp.deviation, seg.feed, seg.kind == "rapid", [(0.0, seg.line)]))
+        out.append(Piece(a, b, tol - cp.deviation, seg.feed, seg.kind == "rapid", [(0.0, seg.line)],
+                         straight=seg.kind in ("line", "rapid")))
     return out
 
 
@@ -164,4 +167,13 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[Piece]:
                 pieces[-1].dwell_after += item.seconds
     if pieces:
         pieces[-1].stop_after = True
-    return _merge_runs(pieces, tols)
+    return _mark_flat_axes(_merge_runs(pieces, tols))
+
+
+def _mark_flat_axes(pieces: list[Piece]) -> list[Piece]:
+    """A planar stretch stays in its plane: no excursion along an axis nobody nearby moves."""
+    still = [np.abs(p.b - p.a) <= 1e-12 for p in pieces]
+    for k, p in enumerate(pieces):
+        near = still[max(k - 1, 0): k + 2]
+        p.flat = tuple(bool(all(s[ax] for s in near)) for ax in range(3))
+    return pieces

@@ -37,6 +37,9 @@ HIGHS_OPTIONS = {"output_flag": False, "threads": 1, "simplex_scale_strategy": 0
 # A junction point within JUNCTION*r along and across the chord end is within r of the vertex,
 # so the programmed corner is never cut by more than the tolerance.
 JUNCTION = math.sqrt(0.5)
+# Share of the tube the middle control points of a programmed straight line may use: the
+# blends at its ends need the room, its middle does not.
+STRAIGHT_BAND = 0.05
 # Feed polygon in the turning plane: vertices on the speed circle at these angles from the chord.
 FEED_ANGLES = np.deg2rad([0, 4, 12, 30, 60, 100, 140, 180])
 FEED_OUT_OF_PLANE = 0.05  # share of F allowed across the turning plane
@@ -176,6 +179,10 @@ class WindowLP:
                 h = OCTAGON * p.radius * shrink
                 low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
                 high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
+                if p.straight and n > 6:  # the middle of a programmed line stays on it
+                    inner = STRAIGHT_BAND * h
+                    low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
+                    high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
                 if k + 1 < w:  # the junction lies on the curve: keep it within reach of the vertex
                     r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
                     low[-1] = off + np.array([p.length - r] + [-OCTAGON * r] * 4)
@@ -226,6 +233,10 @@ class WindowLP:
     def _variable_bounds(self, pieces, T, start: State, stops):
         lbx = np.full(self.nx, -np.inf)
         ubx = np.full(self.nx, np.inf)
+        for k, p in enumerate(pieces):  # planar stretches keep their out-of-plane coordinate
+            for ax in np.flatnonzero(p.flat):
+                pts = self.points(k)[:, ax]
+                lbx[pts] = ubx[pts] = p.a[ax] - start.p[ax]
         head = start_points(start, T[0], self.ns[0]) - start.p
         lbx[:9] = ubx[:9] = head.reshape(-1)
         for k, p in enumerate(pieces):
