@@ -26,7 +26,7 @@ RANGES = {
 }
 PERIOD_RANGE = (1e-5, 0.1)  # s: 10 us .. 100 ms
 # Below this the solver's feasibility tolerance and float rounding of mm coordinates swamp it.
-MIN_TOLERANCE = 1e-5  # mm
+MIN_TOLERANCE = 1e-6  # mm
 MAX_TOLERANCE = 100.0  # mm
 
 

@@ -161,3 +161,15 @@ def test_program_error_points_at_line_and_column(tmp_path):
 
 def test_usage_error_exit_code():
     assert run("compile", SAMPLES / "pocket.ngc", "--vmax", "fast").exit_code == 2
+
+
+def test_exact_mode_keeps_the_path(tmp_path):
+    out = tmp_path / "exact.csv"
+    res = run("compile", SAMPLES / "tut.ngc", "-o", out, "--mode", "exact", *LIMITS)
+    assert res.exit_code == 0, res.output
+    res = run("verify", SAMPLES / "tut.ngc", out, "--tol", "1e-6", *LIMITS)
+    assert res.exit_code == 0, res.output
+    coupled = tmp_path / "coupled.csv"
+    assert run("compile", SAMPLES / "tut.ngc", "-o", coupled, "--tol", "0.2", *LIMITS).exit_code == 0
+    # the reshaped table leaves the path by more than 1e-6 mm, so the same check fails it
+    assert run("verify", SAMPLES / "tut.ngc", coupled, "--tol", "1e-6", *LIMITS).exit_code == 1
