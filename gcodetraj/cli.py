@@ -239,8 +239,10 @@ def verify(program, table, machine, vmax, amax, jmax, tol, start):
                    "corners of largest deviation and the tolerance band), and per-axis v, a, j against "
                    "time with the limits and the path speed against the feed. Writes TABLESTEM-path.FMT "
                    "and TABLESTEM-motion.FMT into DIR (default: the table's folder). The limits drawn are "
-                   "those given here (flags, --machine), as for verify. Needs matplotlib "
-                   "(gcodetraj[plot]).")
+                   "those given here (flags, --machine), as for verify. Given a catch spec (SPEC.toml) and "
+                   "its joint table from `gcodetraj catch`, writes TABLESTEM-joints.FMT (q, q', q'' with the "
+                   "spec's limits) and TABLESTEM-arm.FMT (arm poses in the workspace) instead. Needs "
+                   "matplotlib (gcodetraj[plot]).")
 @click.argument("program", type=click.Path())
 @click.argument("table", type=click.Path())
 @click.option("-o", "outdir", type=click.Path(file_okay=False), help="Output directory.")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import os
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -313,7 +313,7 @@ NO_CORPUS = f"NURBS corpus not found at {G5} (set GCODETRAJ_CORPUS)"
 SPLINE_PROGRAMS = [*NURBS_PROGRAMS, REPO / "samples" / "tut.ngc"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def program_splines(path: Path) -> tuple:
     try:
         program = load_program(str(path))

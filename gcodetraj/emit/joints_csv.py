@@ -13,15 +13,110 @@ Numbers as in the setpoint contract (table_csv.format_numbers): lossless and byt
 
 from __future__ import annotations
 
+import io
+import math
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from gcodetraj.emit.atomic import atomic_write
+from gcodetraj.emit.sample import TableFormatError
 from gcodetraj.emit.table_csv import _meta_text, format_numbers
+from gcodetraj.errors import SourceSpot
 
 FORMAT = "gcodetraj-joints-1"
 COLUMNS = ("t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3", "x", "y", "vx", "vy")
 FIRST_KEYS = ("format", "units", "period_s", "catch_time_s", "decel_time_s")
+NUMERIC_KEYS = ("period_s", "catch_time_s", "decel_time_s")
 CHUNK_ROWS = 20000
+
+
+@dataclass(frozen=True)
+class JointsTable:
+    """A read joint table: t (n,); q, dq, ddq (n, 3) rad, rad/s, rad/s^2; p, v (n, 2) m, m/s."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    meta: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def is_joints_csv(path) -> bool:
+    """Whether the file's first line says it is a gcodetraj-joints-1 table (False if unreadable)."""
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            first = f.readline(200)
+    except (OSError, UnicodeDecodeError):
+        return False
+    key, sep, value = first.lstrip("#").partition(":")
+    return first.startswith("#") and bool(sep) and key.strip() == "format" and value.strip() == FORMAT
+
+
+def read_joints_csv(path) -> JointsTable:
+    """Read a gcodetraj-joints-1 table; any defect is a TableFormatError naming the file and row."""
+    name = str(path)
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        raise TableFormatError(f"cannot read the table: {e.strerror}", SourceSpot(name)) from None
+    except UnicodeDecodeError:
+        raise TableFormatError("the table is not UTF-8 text", SourceSpot(name)) from None
+    meta: dict = {}
+    row = 0
+    while row < len(lines) and lines[row].startswith("#"):
+        key, sep, value = lines[row][1:].partition(":")
+        if not sep or not key.strip():
+            raise TableFormatError("expected a '# key: value' line", SourceSpot(name, row + 1, 1, lines[row]))
+        meta[key.strip()] = value.strip()
+        row += 1
+    if meta.get("format") != FORMAT:
+        raise TableFormatError(f"not a {FORMAT} table (format: {meta.get('format')})", SourceSpot(name, 1))
+    for key in NUMERIC_KEYS:
+        try:
+            meta[key] = float(meta[key])
+        except (KeyError, ValueError):
+            raise TableFormatError(f"the header needs a number for '{key}'", SourceSpot(name, 1)) from None
+    if row >= len(lines) or lines[row].strip() != ",".join(COLUMNS):
+        raise TableFormatError(f"expected the column row '{','.join(COLUMNS)}'",
+                               SourceSpot(name, row + 1, 1, lines[row] if row < len(lines) else ""))
+    body = lines[row + 1:]
+    if not body:
+        raise TableFormatError("the table has no rows", SourceSpot(name, row + 1))
+    try:
+        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
+    except ValueError:
+        data = None
+    if data is None or data.shape[1] != len(COLUMNS) or not np.all(np.isfinite(data)):
+        _raise_bad_row(body, row + 1, name)
+    del meta["format"]
+    return JointsTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:12], data[:, 12:14], meta)
+
+
+def _raise_bad_row(body: list[str], offset: int, name: str):
+    """Error path only: the first row that does not hold 14 finite numbers."""
+    for i, text in enumerate(body):
+        cells = text.split(",")
+        problem = None
+        if len(cells) != len(COLUMNS):
+            problem = f"expected {len(COLUMNS)} values, found {len(cells)}"
+        else:
+            try:
+                values = [float(c) for c in cells]
+            except ValueError:
+                problem = "a value is not a number"
+            else:
+                if not all(math.isfinite(v) for v in values):
+                    problem = "a value is not finite"
+        if problem:
+            raise TableFormatError(problem, SourceSpot(name, offset + i + 1, 1, text))
+    raise TableFormatError("the rows cannot be read", SourceSpot(name, offset + 1))
 
 
 def write_joints_csv(t, columns, meta: dict, path) -> None:

@@ -1,11 +1,14 @@
-"""Write the two figures of a compiled table: STEM-path.FMT and STEM-motion.FMT."""
+"""Write the two figures of a compiled table: STEM-path.FMT and STEM-motion.FMT.
+
+Given a catch spec (.toml) and its joint table, the catch figures instead (plot/catch.py).
+"""
 
 from __future__ import annotations
 
 import os
 
 from gcodetraj.emit.atomic import atomic_write
-from gcodetraj.errors import GcodetrajError
+from gcodetraj.errors import GcodetrajError, SourceSpot
 
 FORMATS = ("png", "svg")
 
@@ -15,6 +18,17 @@ def _title(program_path: str, table, tolerance_mm: float) -> str:
     mode = meta.get("mode", "coupled")
     tol = meta.get("tolerance_mm", tolerance_mm)
     return f"{os.path.basename(program_path)} — mode {mode}, tolerance {float(tol):g} mm"
+
+
+def _is_catch(program_path: str, table_path: str) -> bool:
+    """A catch spec (.toml) or a joint table selects the catch figures; both must then be given."""
+    from gcodetraj.emit.joints_csv import FORMAT, is_joints_csv
+
+    spec = str(program_path).lower().endswith(".toml")
+    if is_joints_csv(table_path) and not spec:
+        raise GcodetrajError(f"a {FORMAT} table (from `gcodetraj catch`): plot it with the catch spec it was "
+                             f"planned from (SPEC.toml), not {program_path}", SourceSpot(str(table_path)))
+    return spec
 
 
 def render_plots(program_path: str, table_path: str, config, outdir: str | None = None, fmt: str = "png",
@@ -35,6 +49,10 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
 
     if fmt not in FORMATS:
         raise GcodetrajError(f"plot format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    if _is_catch(program_path, table_path):
+        from gcodetraj.plot.catch import render_catch_plots
+
+        return render_catch_plots(program_path, table_path, outdir, fmt)
     program = load_program(program_path, start)
     table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
     if not len(table) or not program.segments:
