@@ -35,6 +35,9 @@ def _reported(fn):
             sys.exit(e.exit_code)
         except click.ClickException:  # usage errors: click prints them, exit code 2
             raise
+        except BrokenPipeError:  # the reader went away (| head): nothing left to say
+            sys.stderr.close()
+            os._exit(0)
         except KeyboardInterrupt:
             click.echo("interrupted", err=True)
             sys.exit(130)

@@ -1,4 +1,4 @@
-"""Joint setpoint table as CSV (format gcodetraj-joints-1), written atomically.
+"""Joint setpoint table as CSV (format gcodetraj-joints-1), written atomically; read_joints_csv reads it back.
 
     # format: gcodetraj-joints-1
     # units: rad, m

@@ -143,7 +143,7 @@ def arm_figure(spec, table, t_c: float, t_d: float, title: str):
     speed = float(np.hypot(vx, vy))
     scale = 0.2 * max(x1 - x0, y1 - y0) / speed  # drawn length: a fifth of the box
     ax.annotate("", xy=(cx + vx * scale, cy + vy * scale), xytext=(cx, cy), zorder=6,
-                arrowprops=dict(arrowstyle="-|>", color="tab:purple", lw=2))
+                arrowprops={"arrowstyle": "-|>", "color": "tab:purple", "lw": 2})
     ax.plot([], [], color="tab:purple", lw=2, label=f"object velocity ({vx:g}, {vy:g}) m/s")
     ax.plot([0.0], [0.0], marker="s", color="black", ms=8, ls="none", zorder=5, label="base")
     pad = 0.05 * max(x1 - x0, y1 - y0)
