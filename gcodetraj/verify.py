@@ -285,6 +285,13 @@ def _coverage(d: _Data, rows_by_seg, bounds) -> list[Check]:
     has = bounds[1:] > bounds[:-1]
     win0 = np.where(has, rows_by_seg[np.minimum(bounds[:-1], len(rows_by_seg) - 1)], 0)
     win1 = np.where(has, rows_by_seg[np.maximum(bounds[1:] - 1, 0)], -1)
+    # Segments shorter than a servo step may own no row at all: search between the rows of
+    # the nearest segments before and after them that do.
+    idx = np.arange(len(has))
+    before = np.maximum.accumulate(np.where(has, idx, -1))
+    after = np.minimum.accumulate(np.where(has, idx, len(has))[::-1])[::-1]
+    win0 = np.where(has, win0, np.where(before >= 0, win0[np.maximum(before, 0)], 0))
+    win1 = np.where(has, win1, np.where(after < len(has), win1[np.minimum(after, len(has) - 1)], d.n - 1))
     # A via's share of its segment, mapped onto the polyline of the segment's own rows, says
     # where to look first; vias not covered there are looked for in the whole window.
     first = np.searchsorted(d.line, d.seg_line, side="left")

@@ -173,3 +173,14 @@ def test_exact_mode_keeps_the_path(tmp_path):
     assert run("compile", SAMPLES / "tut.ngc", "-o", coupled, "--tol", "0.2", *LIMITS).exit_code == 0
     # the reshaped table leaves the path by more than 1e-6 mm, so the same check fails it
     assert run("verify", SAMPLES / "tut.ngc", coupled, "--tol", "1e-6", *LIMITS).exit_code == 1
+
+
+def test_moves_shorter_than_a_servo_step_are_covered(tmp_path):
+    """Tiny moves own no table row; coverage must still find them between their neighbours."""
+    prog = tmp_path / "tiny.nc"
+    tiny = "\n".join(f"G1 X{10 + 0.002 * i:.3f} Y{0.001 * (i % 2):.3f}" for i in range(1, 40))
+    prog.write_text(f"G21 G90\nG1 X10 F3000\n{tiny}\nG1 X20 Y0\nG1 Y5\nM2\n")
+    out = tmp_path / "tiny.csv"
+    res = run("compile", prog, "-o", out, "--tol", "0.01", *LIMITS)
+    assert res.exit_code == 0, res.output
+    assert run("verify", prog, out, "--tol", "0.01", *LIMITS).exit_code == 0

@@ -101,15 +101,30 @@ def _end_state(pp: PlannedPiece) -> State:
 
 
 def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
+    """When the planned curve passes each merged move's start (projected on the chord).
+
+    The first crossing is bracketed on a grid, then bisected to 1e-12 in tau, so a row is
+    labelled with the move it is next to: within the tolerance of that move.
+    """
     if len(p.marks) == 1:
         return ((0.0, p.marks[0][1]),)
-    tau = np.linspace(0.0, 1.0, 257)
-    along = (basis_matrix(clamped_knots(3, len(pp.ctrl)), 3, tau) @ pp.ctrl - p.a) @ p.direction
-    marks = [(0.0, p.marks[0][1])]
-    for dist, line in p.marks[1:]:
-        hit = np.nonzero(along >= dist)[0]
-        marks.append((float(tau[hit[0]]) if len(hit) else 1.0, line))
-    return tuple(marks)
+    knots = clamped_knots(3, len(pp.ctrl))
+
+    def along(tau):
+        return (basis_matrix(knots, 3, tau) @ pp.ctrl - p.a) @ p.direction
+
+    grid = np.linspace(0.0, 1.0, 257)
+    on_grid = along(grid)
+    dist = np.array([m[0] for m in p.marks[1:]])
+    first = np.argmax(on_grid[None, :] >= dist[:, None], axis=1)  # first grid point past each start
+    hi = np.where(on_grid[first] >= dist, grid[first], 1.0)
+    lo = grid[np.maximum(first - 1, 0)]
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        past = along(mid) >= dist
+        hi, lo = np.where(past, mid, hi), np.where(past, lo, mid)
+    taus = np.maximum.accumulate(hi)
+    return ((0.0, p.marks[0][1]),) + tuple((float(t), m[1]) for t, m in zip(taus, p.marks[1:]))
 
 
 class _Horizon:

@@ -99,7 +99,9 @@ def _merge_runs(pieces: list[Piece], tols: list[float]) -> list[Piece]:
             along = rel @ d
             perp = np.linalg.norm(rel - np.outer(along, d), axis=1)
             own_dev = max(tol - pieces[k].radius for k in range(i, j + 1))
-            if along.min() < 0 or along.max() > length or perp.max() + own_dev > dev_budget:
+            # vertices in order along the chord: each stretch of the chord then belongs to one move
+            if np.any(np.diff(along) <= 0) or along.min() <= 0 or along.max() >= length \
+                    or perp.max() + own_dev > dev_budget:
                 break
             best = j
             j += 1
