@@ -19,7 +19,7 @@ def star_gcode(outer: float = 25.0, inner: float = 10.0, points: int = 5, feed_m
     verts = [(x - x0, y - y0) for x, y in verts]  # start at the program start: no lead-in move
     x0, y0 = 0.0, 0.0
     lines = ["(star-like C2 curve: one G5.2 cubic NURBS block)", "G21 G17 G90",
-             f"G0 X{x0:.6f} Y{y0:.6f}", f"F{feed_mm_min:g}", f"G5.2 P1 L4"]
+             f"G0 X{x0:.6f} Y{y0:.6f}", f"F{feed_mm_min:g}", "G5.2 P1 L4"]
     for x, y in verts[1:]:
         lines.append(f"     X{x:.6f} Y{y:.6f} P1")
     lines += ["G5.3", "M2", ""]
