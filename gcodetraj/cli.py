@@ -121,7 +121,7 @@ def parse(program, fmt, start):
     from gcodetraj.geometry.records import item_record
 
     prog = load_program(program, start)
-    out = click.get_text_stream("stdout")
+    out = sys.stdout
     for item in prog.items:
         rec = item_record(item)
         if rec is None:
