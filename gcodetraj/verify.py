@@ -320,7 +320,12 @@ def _coverage(d: _Data, rows_by_seg, bounds) -> list[Check]:
     m = match[covered]
     ahead = np.maximum.accumulate(m) if len(m) else m
     back = at[ahead] - at[m]
-    allow = (2 * rho + 2 * spacing)[seg_of[covered]] + edges.longest
+    # A via-point of a wide band (a rapid's) may match far ahead; the backtrack it leaves is
+    # judged with the wider of the two bands involved.
+    reach = (2 * rho + 2 * spacing)[seg_of[covered]]
+    idx = np.arange(len(m))
+    leader = np.maximum.accumulate(np.where(m == ahead, idx, 0)) if len(m) else idx
+    allow = np.maximum(reach, reach[leader]) + edges.longest
     order = d.check("order", back / allow, back <= allow, rows=m,
                     detail={"max_backtrack_mm": float(back.max(initial=0.0))})
     return [cover, order]

@@ -184,3 +184,14 @@ def test_moves_shorter_than_a_servo_step_are_covered(tmp_path):
     res = run("compile", prog, "-o", out, "--tol", "0.01", *LIMITS)
     assert res.exit_code == 0, res.output
     assert run("verify", prog, out, "--tol", "0.01", *LIMITS).exit_code == 0
+
+
+def test_rapid_hop_near_later_strokes_is_in_order(tmp_path):
+    """A retract's wide rapid band may reach strokes cut later; that is not a backtrack."""
+    prog = tmp_path / "hop.nc"
+    prog.write_text("G21 G90\nG1 Z-0.01 F600\nG1 X1\nG0 Z0.1\nG0 X1.02\nG1 Z-0.01 F600\n"
+                    "G1 Y0.3\nG1 X0.5\nG1 Y0.05\nG1 X0.1\nM2\n")
+    out = tmp_path / "hop.csv"
+    res = run("compile", prog, "-o", out, "--tol", "0.01", *LIMITS)
+    assert res.exit_code == 0, res.output
+    assert run("verify", prog, out, "--tol", "0.01", *LIMITS).exit_code == 0
