@@ -126,3 +126,11 @@ def test_tiny_collinear_moves_are_merged():
     assert len(pieces) == 4  # MAX_MERGED moves per piece at most
     assert all(p.radius > 0 for p in pieces)
     assert [m[1] for m in pieces[0].marks][:3] == [2, 3, 4]
+
+
+def test_leading_dwell_is_held_at_the_start():
+    segs = polyline([[0, 0, 0], [10, 0, 0]])
+    res = plan_coupled(Program("d.nc", segs[0].start, [Dwell(1, 0.25), segs[0]]), MachineConfig())
+    first = res.trajectory.pieces[0]
+    assert first.duration == 0.25 and np.ptp(first.ctrl, axis=0).max() == 0
+    assert res.trajectory.line_at(np.array([0.1]))[0] == 1

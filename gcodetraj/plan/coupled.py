@@ -19,7 +19,7 @@ import numpy as np
 
 from gcodetraj.config import MachineConfig
 from gcodetraj.errors import InfeasibleError, SourceSpot
-from gcodetraj.geometry.base import Program
+from gcodetraj.geometry.base import Dwell, Program, Segment
 from gcodetraj.plan import reference
 from gcodetraj.plan.pieces import Piece, build_pieces
 from gcodetraj.plan.window import PlannedPiece, State, operators, start_points, window_lp
@@ -127,6 +127,17 @@ def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
     return ((0.0, p.marks[0][1]),) + tuple((float(t), m[1]) for t, m in zip(taus, p.marks[1:]))
 
 
+def _leading_dwells(program: Program, start: np.ndarray) -> list[TrajectoryPiece]:
+    """G4 before the first move: held at the start point (later dwells follow their piece)."""
+    out = []
+    for item in program.items:
+        if isinstance(item, Segment):
+            break
+        if isinstance(item, Dwell) and item.seconds > 0:
+            out.append(TrajectoryPiece.dwell(start, item.seconds, item.line))
+    return out
+
+
 class _Horizon:
     def __init__(self, pieces: list[Piece], config: MachineConfig):
         self.pieces = pieces
@@ -178,7 +189,7 @@ def plan_coupled(program: Program, config: MachineConfig,
     state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
     if pieces:
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    out: list[TrajectoryPiece] = []
+    out: list[TrajectoryPiece] = _leading_dwells(program, state.p)
     tail: list[PlannedPiece] = []
     k = 0
     while k < len(pieces):
