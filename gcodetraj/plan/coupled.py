@@ -27,7 +27,7 @@ from gcodetraj.spline.bspline import basis_matrix, clamped_knots
 from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 
 # Interpolation steps from the optimistic durations (0) towards the safe ones (1).
-LADDER = (0.0, 0.35, 0.7)
+LADDER = (0.0, 0.35, 0.7, 0.9)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
 EXACT_SLACK = 1e-9  # relative slack of the exact post-solve check (float rounding only)
 MIN_CONTROL = 6  # fewest control points a piece gets: enough to start and stop at rest
