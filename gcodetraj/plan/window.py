@@ -176,7 +176,10 @@ class WindowLP:
                 coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
                 vals.append(np.tile(coef.reshape(-1), n))
                 off = coef @ (p.a - origin)
-                h = OCTAGON * p.radius * shrink
+                # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
+                # segment |m1| <= r, not an octagon: the full radius is usable.
+                octagon = 1.0 if np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12 else OCTAGON
+                h = octagon * p.radius * shrink
                 low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
                 high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
                 if p.straight and n > 6:  # the middle of a programmed line stays on it
@@ -185,8 +188,8 @@ class WindowLP:
                     high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
                 if k + 1 < w:  # the junction lies on the curve: keep it within reach of the vertex
                     r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
-                    low[-1] = off + np.array([p.length - r] + [-OCTAGON * r] * 4)
-                    high[-1] = off + np.array([p.length] + [OCTAGON * r] * 4)
+                    low[-1] = off + np.array([p.length - r] + [-octagon * r] * 4)
+                    high[-1] = off + np.array([p.length] + [octagon * r] * 4)
                 lo.append(low.reshape(-1))
                 hi.append(high.reshape(-1))
             elif kind.startswith("lim"):  # rows scaled to bounds of +-1 for the solver

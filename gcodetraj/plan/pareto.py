@@ -1,0 +1,362 @@
+"""Time-jerk trade-off along one smooth curve (thesis ch. 3): `gcodetraj pareto`.
+
+The path s(u) (u in [0, 1]) is kept exactly; its timing is a degree-5 B-spline u(tau) in
+normalised time tau = t / t_f (clamped uniform knots, ``n_ctrl`` control points c) with an
+unknown t_f. Rest at both ends: u(0) = 0, u(1) = 1, u' = u'' = 0 there (c_0..c_2 = 0,
+c_n-3..c_n-1 = 1). Monotone: the u' control points are >= 0.
+
+Limits (per axis k, rigorous everywhere; METHOD.md erratum 5 for the jerk term): with
+S_r = max|s^(r)_k| over the whole curve (``derivative_bounds(0, 1)``) and, per knot span of
+u, m_r >= |Bezier control points of u^(r)| on that span (so m_r bounds |d^r u / d tau^r|),
+
+    S_1 m_1                                <= v_k t_f
+    S_2 m_1^2 + S_1 m_2                    <= a_k t_f^2
+    S_3 m_1^3 + 3 S_2 m_1 m_2 + S_1 m_3    <= j_k t_f^3
+    ||S_1|| m_1                            <= F t_f          (programmed feed, erratum 9)
+
+After each solve the bounds are re-evaluated from the numbers and t_f is stretched if a
+solver tolerance left any ratio above 1 (every bound falls with t_f at fixed c), so the
+guarantee never rests on IPOPT's feasibility tolerance.
+
+Objectives: F_1 = t_f, F_2 = J = int_0^t_f ||jerk||^2 dt = t_f^-5 int_0^1 ||g(tau)||^2 dtau,
+g = s''' u'^3 + 3 s'' u' u'' + s' u'''. In the NLP s', s'', s''' are cubic-spline
+interpolants of the exact path derivatives (the objective only; limits use the hull bounds),
+and J is integrated with Gauss-Legendre per span; the reported J of each point is recomputed
+from the exact path derivatives (dense Gauss-Legendre).
+
+Front: NNC (thesis 2.3.1, (2.29)-(2.34)) with anchors min t_f (omega = 0) and min J at
+t_f <= t_max (omega = 1), divide and conquer (2.3.2, (2.35)) until new points are
+insignificant (P_limit); knee = point nearest the origin in normalised objective space.
+One nlpsol is built per problem and reused for every point with parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gcodetraj.errors import GcodetrajError, InfeasibleError, SourceSpot
+from gcodetraj.spline.bspline import basis_matrix, bezier_pieces, clamped_knots, derivative_operator
+
+DEGREE = 5
+N_CTRL = 16
+GL_NLP = 6  # Gauss-Legendre points per span in the NLP objective
+GL_EXACT = 16  # ... in the reported J
+INTERP_POINTS = 801
+P_LIMIT = 0.01
+MAX_DEPTH = 6
+SAFETY = 1.0 - 1e-9  # constraints aim a hair inside the limits
+
+
+class ParetoInputError(GcodetrajError):
+    """The program is not one smooth curve from the start point."""
+
+
+def single_curve(program, path: str):
+    """The one feed segment of ``program``; a clean error otherwise."""
+    from gcodetraj.geometry.base import Dwell
+
+    segs = [s for s in program.segments if s.length > 1e-12]
+    if len(segs) != 1 or segs[0].kind == "rapid" or any(isinstance(i, Dwell) for i in program.items):
+        kinds = ", ".join(f"{s.kind} (line {s.line})" for s in segs[:6]) + (" ..." if len(segs) > 6 else "")
+        raise ParetoInputError(
+            "pareto needs a program that is one smooth feed curve (e.g. a single G5.2 NURBS block) "
+            f"starting at the start point; this one has {len(segs)} motion segments"
+            + (f": {kinds}" if segs else "") + (" and a dwell" if any(isinstance(i, Dwell) for i in program.items) else ""),
+            SourceSpot(path))
+    seg = segs[0]
+    return seg
+
+
+@dataclass
+class Limits:
+    vmax: np.ndarray
+    amax: np.ndarray
+    jmax: np.ndarray
+
+
+@dataclass
+class ParetoPoint:
+    omega: float
+    t_f: float
+    jerk_integral: float
+    ctrl: np.ndarray
+    stretched: float = 1.0  # t_f / solver's t_f (>= 1)
+    status: str = ""
+
+    def to_json(self, norm=None) -> dict:
+        out = {"omega": self.omega, "t_f": self.t_f, "jerk_integral": self.jerk_integral,
+               "ctrl": self.ctrl.tolist(), "stretch": self.stretched, "solver_status": self.status}
+        if norm is not None:
+            out["normalised"] = list(norm)
+        return out
+
+
+class ReparamPiece:
+    """s(u(t/t_f)) as a Trajectory piece (see trajectory.py): ``duration``, ``line_marks``, ``evaluate``."""
+
+    degree = None  # not a B-spline piece
+
+    def __init__(self, seg, ctrl: np.ndarray, t_f: float):
+        self.seg, self.ctrl, self.duration = seg, np.asarray(ctrl, float), float(t_f)
+        self.knots = clamped_knots(DEGREE, len(self.ctrl))
+        self.line_marks = ((0.0, seg.line),)
+
+    def u_derivs(self, tau):
+        tau = np.clip(np.asarray(tau, float), 0.0, 1.0)
+        return [basis_matrix(self.knots, DEGREE, tau, r) @ self.ctrl / self.duration**r for r in range(4)]
+
+    def evaluate(self, t_local) -> np.ndarray:
+        u0, u1, u2, u3 = self.u_derivs(np.asarray(t_local, float) / self.duration)
+        u0 = np.clip(u0, 0.0, 1.0)
+        s = [self.seg.at(u0, r) for r in range(4)]
+        u1, u2, u3 = u1[:, None], u2[:, None], u3[:, None]
+        return np.stack([s[0], s[1] * u1, s[2] * u1**2 + s[1] * u2,
+                         s[3] * u1**3 + 3.0 * s[2] * u1 * u2 + s[1] * u3])
+
+
+@dataclass
+class ParetoResult:
+    seg: object
+    points: list  # ParetoPoint, sorted by t_f
+    knee: ParetoPoint
+    chosen: ParetoPoint
+    t_max: float
+    bounds: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+    def normalised(self, p: ParetoPoint):
+        return _normalise(p, self.stats["utopia"], self.stats["nadir"])
+
+    def trajectory(self):
+        from gcodetraj.trajectory import Trajectory
+
+        return Trajectory([ReparamPiece(self.seg, self.chosen.ctrl, self.chosen.t_f)])
+
+
+def _normalise(p, utopia, nadir):
+    return ((p.t_f - utopia[0]) / max(nadir[0] - utopia[0], 1e-300),
+            (p.jerk_integral - utopia[1]) / max(nadir[1] - utopia[1], 1e-300))
+
+
+class _Problem:
+    """One NLP, built once; every point of the front is a call with other parameters and bounds."""
+
+    def __init__(self, seg, limits: Limits, n_ctrl: int = N_CTRL):
+        import casadi as ca
+
+        self.seg, self.limits, self.n = seg, limits, n_ctrl
+        n, p = n_ctrl, DEGREE
+        if n < 2 * 3 + 1:
+            raise GcodetrajError(f"u(t) needs at least 7 control points, got {n}")
+        self.knots = knots = clamped_knots(p, n)
+        self.bounds = np.asarray(seg.derivative_bounds(0.0, 1.0), float)[:3]  # (order 1..3, axis)
+        S1, S2, S3 = self.bounds
+        self.feed = float(seg.feed) if np.isfinite(seg.feed) else np.inf
+        # span-wise Bezier operators of u', u'', u''' (in tau)
+        self.bez = []
+        for r in (1, 2, 3):
+            dop = derivative_operator(knots, p, r)
+            self.bez.append(bezier_pieces(dop, knots[r:len(knots) - r], p - r))  # (spans, p-r+1, n)
+        self.n_spans = self.bez[0].shape[0]
+        self.d1 = derivative_operator(knots, p, 1)
+        ns = self.n_spans
+        self.free = np.arange(3, n - 3)
+        nf = len(self.free)
+
+        x = ca.SX.sym("x", nf + 1 + 3 * ns)
+        cf, T = x[:nf], x[nf]
+        m1, m2, m3 = x[nf + 1:nf + 1 + ns], x[nf + 1 + ns:nf + 1 + 2 * ns], x[nf + 1 + 2 * ns:]
+        c = ca.vertcat(ca.DM.zeros(3), cf, ca.DM.ones(3))
+        par = ca.SX.sym("par", 7)  # wT, wJ, Tlo, Thi, Jlo, Jhi, nnc_rhs
+        g, lbg, ubg = [], [], []
+
+        def add(expr, lo, hi):
+            g.append(expr)
+            lbg.extend([lo] * expr.shape[0])
+            ubg.extend([hi] * expr.shape[0])
+
+        add(ca.mtimes(ca.DM(self.d1), c), 0.0, np.inf)  # monotone
+        for r, (bz, m) in enumerate(zip(self.bez, (m1, m2, m3))):
+            for s in range(ns):
+                e = ca.mtimes(ca.DM(bz[s]), c)
+                add(m[s] - e, 0.0, np.inf)
+                if r > 0:
+                    add(m[s] + e, 0.0, np.inf)
+        v, a, j = (np.asarray(q, float) * SAFETY for q in (limits.vmax, limits.amax, limits.jmax))
+        for k in range(3):
+            if S1[k] > 0:
+                add(S1[k] * m1 - v[k] * T, -np.inf, 0.0)
+            if S2[k] > 0 or S1[k] > 0:
+                add(S2[k] * m1**2 + S1[k] * m2 - a[k] * T**2, -np.inf, 0.0)
+            if S3[k] > 0 or S2[k] > 0 or S1[k] > 0:
+                add(S3[k] * m1**3 + 3 * S2[k] * m1 * m2 + S1[k] * m3 - j[k] * T**3, -np.inf, 0.0)
+        if np.isfinite(self.feed):
+            add(np.linalg.norm(S1) * m1 - self.feed * SAFETY * T, -np.inf, 0.0)
+
+        # objective: J with interpolated path derivatives
+        xg, wg = np.polynomial.legendre.leggauss(GL_NLP)
+        br = np.unique(knots)
+        tq = (br[:-1, None] + (br[1:] - br[:-1])[:, None] * 0.5 * (xg + 1)).ravel()
+        wq = ((br[1:] - br[:-1])[:, None] * 0.5 * wg).ravel()
+        B = [ca.DM(basis_matrix(knots, p, tq, r)) for r in range(4)]
+        uq = [ca.mtimes(b, c) for b in B]
+        ugrid = np.linspace(0.0, 1.0, INTERP_POINTS)
+        gq = 0
+        for k in range(3):
+            if not np.any(self.bounds[:, k] > 1e-9):
+                continue
+            sk = []
+            for r in (1, 2, 3):
+                vals = seg.at(ugrid, r)[:, k]
+                f = ca.interpolant(f"s{r}_{k}", "bspline", [ugrid.tolist()], vals.tolist())
+                uc = ca.fmin(ca.fmax(uq[0], 0.0), 1.0)
+                sk.append(ca.vertcat(*[f(uc[i]) for i in range(len(tq))]))
+            gk = sk[2] * uq[1]**3 + 3 * sk[1] * uq[1] * uq[2] + sk[0] * uq[3]
+            gq = gq + ca.dot(ca.DM(wq), gk**2)
+        J = gq / T**5
+        self.J_fun = ca.Function("J", [x], [J])
+        Tn = (T - par[2]) / (par[3] - par[2])
+        Jn = (J - par[4]) / (par[5] - par[4])
+        add(Tn - Jn - par[6], -np.inf, np.inf)  # NNC row: its upper bound is set per call
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        f = par[0] * T + par[1] * Jn
+        nlp = {"x": x, "p": par, "f": f, "g": ca.vertcat(*g)}
+        opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.max_iter": 3000,
+                "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10}
+        self.solver = ca.nlpsol("pareto", "ipopt", nlp, opts)
+        self.nx = x.shape[0]
+        self.calls = 0
+
+    # --- helpers on numbers -----------------------------------------------------------
+    def ctrl_of(self, xv):
+        return np.concatenate([np.zeros(3), xv[:len(self.free)], np.ones(3)])
+
+    def maxima(self, c):
+        """Per span: max |u'|, |u''|, |u'''| from the Bezier points (in tau)."""
+        return [np.max(np.abs(np.einsum("spn,n->sp", bz, c)), axis=1) for bz in self.bez]
+
+    def needed_T(self, c) -> float:
+        """Smallest t_f at which the hull bounds of ``c`` meet every limit (rigorous)."""
+        m1, m2, m3 = self.maxima(c)
+        S1, S2, S3 = self.bounds
+        L = self.limits
+        T = 0.0
+        for k in range(3):
+            T = max(T, np.max(S1[k] * m1) / L.vmax[k])
+            T = max(T, np.sqrt(np.max(S2[k] * m1**2 + S1[k] * m2) / L.amax[k]))
+            T = max(T, np.cbrt(np.max(S3[k] * m1**3 + 3 * S2[k] * m1 * m2 + S1[k] * m3) / L.jmax[k]))
+        if np.isfinite(self.feed):
+            T = max(T, np.max(np.linalg.norm(S1) * m1) / self.feed)
+        return float(T)
+
+    def x_of(self, c, T):
+        m1, m2, m3 = self.maxima(c)
+        return np.concatenate([c[self.free], [T], m1, m2, m3])
+
+    def exact_J(self, c, T) -> float:
+        piece = ReparamPiece(self.seg, c, T)
+        xg, wg = np.polynomial.legendre.leggauss(GL_EXACT)
+        br = np.unique(self.knots)
+        tq = (br[:-1, None] + (br[1:] - br[:-1])[:, None] * 0.5 * (xg + 1)).ravel()
+        wq = ((br[1:] - br[:-1])[:, None] * 0.5 * wg).ravel()
+        jerk = piece.evaluate(tq * T)[3]
+        return float(T * np.dot(wq, np.sum(jerk**2, axis=1)))
+
+    def solve(self, x0, par, t_max, nnc: bool, omega: float) -> ParetoPoint:
+        lbx = np.full(self.nx, -np.inf)
+        ubx = np.full(self.nx, np.inf)
+        nf = len(self.free)
+        lbx[nf], ubx[nf] = 1e-6, t_max
+        lbx[nf + 1:] = 0.0
+        ubg = self.ubg.copy()
+        ubg[-1] = 0.0 if nnc else np.inf
+        sol = self.solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=ubg)
+        self.calls += 1
+        status = self.solver.stats()["return_status"]
+        xv = np.asarray(sol["x"]).ravel()
+        c = self.ctrl_of(xv)
+        d1 = self.d1 @ c
+        if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level") or np.min(d1) < -1e-7:
+            raise InfeasibleError(f"IPOPT did not solve the point omega = {omega:g}: {status}")
+        T_solver = float(xv[nf])
+        T = max(T_solver, self.needed_T(c))  # never rely on the solver's feasibility tolerance
+        return ParetoPoint(omega, T, self.exact_J(c, T), c, T / T_solver, status)
+
+
+def plan_pareto(seg, limits: Limits, t_max: float | None = None, omega: float | None = None,
+                n_ctrl: int = N_CTRL, p_limit: float = P_LIMIT) -> ParetoResult:
+    """The front, its knee, and the chosen point (``omega`` if given, else the knee)."""
+    import time
+
+    t0 = time.perf_counter()
+    prob = _Problem(seg, limits, n_ctrl)
+    knots = prob.knots
+    grev = np.array([np.mean(knots[i + 1:i + DEGREE + 1]) for i in range(n_ctrl)])
+    c0 = np.clip(grev, 0.0, 1.0)
+    c0[:3], c0[-3:] = 0.0, 1.0
+    T0 = prob.needed_T(c0)
+    # anchor 1: minimum time (J free)
+    a1 = prob.solve(prob.x_of(c0, T0 * 1.01), [1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0],
+                    max(T0 * 1.01, t_max or 0.0), False, 0.0)
+    if t_max is None:
+        t_max = 2.0 * a1.t_f
+    if t_max < a1.t_f * (1 + 1e-6):
+        raise InfeasibleError(f"--tmax {t_max:g} s is not above the minimum motion time {a1.t_f:.6g} s")
+    # lexicographic anchor 1: the least J among the minimum-time solutions (the nadir's J)
+    try:
+        a1 = prob.solve(prob.x_of(a1.ctrl, a1.t_f), [0.0, 1.0, 0.0, 1.0, 0.0, max(a1.jerk_integral, 1e-300), 0.0],
+                        a1.t_f, False, 0.0)
+    except InfeasibleError:
+        pass
+    # anchor 2: minimum jerk integral within t_max
+    a2 = prob.solve(prob.x_of(a1.ctrl, a1.t_f), [0.0, 1.0, 0.0, 1.0, 0.0, max(a1.jerk_integral, 1e-300), 0.0],
+                    t_max, False, 1.0)
+    utopia = (a1.t_f, a2.jerk_integral)
+    nadir = (t_max, a1.jerk_integral)
+    par = lambda rhs: [0.0, 1.0, utopia[0], nadir[0], utopia[1], nadir[1], rhs]  # noqa: E731
+
+    def at(om, warm):
+        return prob.solve(prob.x_of(warm.ctrl, warm.t_f), par(2.0 * om - 1.0), t_max, True, om)
+
+    def significant(new, old):
+        a, b = _normalise(new, utopia, nadir), _normalise(old, utopia, nadir)
+        return min(abs(a[0] - b[0]), abs(a[1] - b[1])) >= p_limit
+
+    points = [a1, a2]
+    failed = []
+    todo = [(a1, a2, 1)]
+    while todo:
+        lo, hi, depth = todo.pop()
+        om = 0.5 * (lo.omega + hi.omega)
+        tries = []
+        for warm in (lo, hi):  # the problem is not convex: start from both neighbours, keep the better
+            try:
+                tries.append(at(om, warm))
+            except InfeasibleError as e:
+                failed.append({"omega": om, "error": str(e)})
+        if not tries:
+            continue
+        new = min(tries, key=lambda q: _normalise(q, utopia, nadir)[1])
+        if significant(new, lo) and significant(new, hi):
+            points.append(new)
+            if depth < MAX_DEPTH:
+                todo += [(lo, new, depth + 1), (new, hi, depth + 1)]
+    points.sort(key=lambda q: q.omega)
+    # keep the non-dominated points only (t_f up, J down)
+    front = []
+    for q in sorted(points, key=lambda q: (q.t_f, q.jerk_integral)):
+        if not front or q.jerk_integral < front[-1].jerk_integral:
+            front.append(q)
+    knee = min(front, key=lambda q: np.hypot(*_normalise(q, utopia, nadir)))
+    chosen = knee
+    if omega is not None:
+        if not 0.0 <= omega <= 1.0:
+            raise GcodetrajError(f"--omega must be in [0, 1], got {omega:g}")
+        hit = [q for q in points if abs(q.omega - omega) < 1e-12]
+        chosen = hit[0] if hit else at(omega, min(points, key=lambda q: abs(q.omega - omega)))
+    stats = {"utopia": utopia, "nadir": nadir, "nlp_solves": prob.calls, "failed": failed,
+             "dropped_dominated": len(points) - len(front), "wall_time_s": time.perf_counter() - t0,
+             "n_ctrl": n_ctrl, "degree": DEGREE, "p_limit": p_limit, "n_spans": prob.n_spans}
+    return ParetoResult(seg, front, knee, chosen, t_max, prob.bounds, stats)
