@@ -261,3 +261,6 @@ def plot(program, table, outdir, fmt, machine, vmax, amax, jmax, tol, start):
 
 from gcodetraj.catch_cli import catch  # noqa: E402
 main.add_command(catch)
+
+from gcodetraj.pareto_cli import pareto  # noqa: E402
+main.add_command(pareto)

@@ -134,3 +134,28 @@ def test_leading_dwell_is_held_at_the_start():
     first = res.trajectory.pieces[0]
     assert first.duration == 0.25 and np.ptp(first.ctrl, axis=0).max() == 0
     assert res.trajectory.line_at(np.array([0.1]))[0] == 1
+
+
+@pytest.mark.parametrize("radius,tol", [(3.0, 0.2), (1.0, 0.01), (10.0, 0.001)])
+def test_arc_chord_region_lies_within_tolerance(radius, tol):
+    """Every corner of an arc chord's widened region is within tol of the arc; beyond it is not."""
+    from gcodetraj.geometry.arc import Arc
+
+    arc = Arc.from_rotation([radius, 0, 0], [0, radius, 0], [0, 0, 0], "G17", 1, 2, 100.0, PathControl())
+    prog = Program("a.nc", arc.start, [arc])
+    pieces = build_pieces(prog, PlannerOptions(tolerance=tol))
+    assert len(pieces) > 1 and all(p.bulge is not None for p in pieces)
+    lim = _Limits(MachineConfig())
+    for p in pieces:
+        d = p.direction
+        corners = [p.a + s * p.length * d + off for s in (0.0, 0.5, 1.0)
+                   for off in (p.bulge * p.bulge_room, -p.bulge * p.radius)]
+        assert arc.distance(np.array(corners)).max() <= tol * (1 + 1e-9)
+        mid = 0.5 * (p.a + p.b)
+        inside = PlannedPiece(np.array([p.a, p.a, p.a, mid + 0.99 * p.bulge_room * p.bulge, p.b, p.b, p.b]), 1.0)
+        outside = PlannedPiece(np.array([p.a, p.a, p.a, mid + 1.01 * p.bulge_room * p.bulge, p.b, p.b, p.b]), 1.0)
+        rel = outside.ctrl - p.a
+        toward = (rel - np.outer(rel @ d, d)) @ p.bulge
+        assert toward.max() > p.bulge_room
+        assert not _exact_ok(PlannedPiece(outside.ctrl, 1e3), p, lim)
+        assert _exact_ok(PlannedPiece(inside.ctrl, 1e3), p, lim)

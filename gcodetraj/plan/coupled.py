@@ -88,10 +88,15 @@ def _exact_ok(pp: PlannedPiece, p: Piece, lim: _Limits) -> bool:
         return False
     rel = c - p.a
     along = rel @ p.direction
-    lateral = np.linalg.norm(rel - np.outer(along, p.direction), axis=1)
+    across = rel - np.outer(along, p.direction)
+    lateral = np.linalg.norm(across, axis=1)
     slack = 1e-9 * max(1.0, p.length)
-    return bool(np.all(lateral <= p.radius + slack) and np.all(along >= -slack)
-                and np.all(along <= p.length + slack))
+    inside = lateral <= p.radius + slack
+    if p.bulge is not None:  # the arc's side of the chord reaches further, within its plane
+        toward = across @ p.bulge
+        in_plane = np.linalg.norm(across - np.outer(toward, p.bulge), axis=1) <= slack
+        inside |= in_plane & (toward >= 0) & (toward <= p.bulge_room + slack)
+    return bool(np.all(inside) and np.all(along >= -slack) and np.all(along <= p.length + slack))
 
 
 def _end_state(pp: PlannedPiece) -> State:

@@ -37,7 +37,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gcodetraj.errors import GcodetrajError, InfeasibleError, SourceSpot
-from gcodetraj.spline.bspline import basis_matrix, bezier_pieces, clamped_knots, derivative_operator
+from gcodetraj.spline.bspline import (
+    basis_matrix,
+    bezier_pieces,
+    clamped_knots,
+    derivative_operator,
+)
 
 DEGREE = 5
 N_CTRL = 16
@@ -66,7 +71,30 @@ def single_curve(program, path: str):
             + (f": {kinds}" if segs else "") + (" and a dwell" if any(isinstance(i, Dwell) for i in program.items) else ""),
             SourceSpot(path))
     seg = segs[0]
+    if seg.kind == "spline":
+        _check_c2(seg, path)
     return seg
+
+
+def _check_c2(seg, path: str) -> None:
+    """The acceleration s'' u'^2 + s' u'' jumps where s'' does: an infinite jerk unless the tool stops there."""
+    knots = np.asarray(seg.knots, float)
+    inner = knots[seg.degree + 1:len(knots) - seg.degree - 1]
+    scale = max(float(np.max(np.abs(seg.derivative_bounds(0.0, 1.0)[1]))), 1e-300)
+    bad = []
+    for k in np.unique(inner):
+        mult = int(np.sum(inner == k))
+        if seg.degree - mult >= 2:
+            continue  # structurally C2
+        eps = 1e-7
+        lo, hi = seg.at(np.array([max(k - eps, 0.0), min(k + eps, 1.0)]), 2)
+        if np.max(np.abs(hi - lo)) > 1e-4 * scale:
+            bad.append(float(k))
+    if bad:
+        raise ParetoInputError(
+            f"the curve (line {seg.line}, degree {seg.degree}) is not C2: its second derivative jumps at "
+            f"u = {', '.join(f'{k:.4g}' for k in bad)}, so no finite jerk can follow it without stopping there "
+            "(use a degree >= 3 NURBS, G5.2 L4 or higher, with simple knots)", SourceSpot(path, seg.line))
 
 
 @dataclass
@@ -203,17 +231,16 @@ class _Problem:
         B = [ca.DM(basis_matrix(knots, p, tq, r)) for r in range(4)]
         uq = [ca.mtimes(b, c) for b in B]
         ugrid = np.linspace(0.0, 1.0, INTERP_POINTS)
+        axes = [k for k in range(3) if np.any(self.bounds[:, k] > 1e-9)]
+        vals = np.concatenate([seg.at(ugrid, r)[:, axes] for r in (1, 2, 3)], axis=1)  # (grid, 3 * na)
+        na = len(axes)
+        interp = ca.interpolant("path_derivs", "bspline", [ugrid.tolist()], vals.ravel().tolist())
+        uc = ca.fmin(ca.fmax(uq[0], 0.0), 1.0)
+        sv = interp.map(len(tq))(uc.T)  # (3 * na, nq), one call node for every node
         gq = 0
-        for k in range(3):
-            if not np.any(self.bounds[:, k] > 1e-9):
-                continue
-            sk = []
-            for r in (1, 2, 3):
-                vals = seg.at(ugrid, r)[:, k]
-                f = ca.interpolant(f"s{r}_{k}", "bspline", [ugrid.tolist()], vals.tolist())
-                uc = ca.fmin(ca.fmax(uq[0], 0.0), 1.0)
-                sk.append(ca.vertcat(*[f(uc[i]) for i in range(len(tq))]))
-            gk = sk[2] * uq[1]**3 + 3 * sk[1] * uq[1] * uq[2] + sk[0] * uq[3]
+        for i in range(na):
+            s1, s2, s3 = sv[i, :].T, sv[na + i, :].T, sv[2 * na + i, :].T
+            gk = s3 * uq[1]**3 + 3 * s2 * uq[1] * uq[2] + s1 * uq[3]
             gq = gq + ca.dot(ca.DM(wq), gk**2)
         J = gq / T**5
         self.J_fun = ca.Function("J", [x], [J])
@@ -315,7 +342,9 @@ def plan_pareto(seg, limits: Limits, t_max: float | None = None, omega: float | 
                     t_max, False, 1.0)
     utopia = (a1.t_f, a2.jerk_integral)
     nadir = (t_max, a1.jerk_integral)
-    par = lambda rhs: [0.0, 1.0, utopia[0], nadir[0], utopia[1], nadir[1], rhs]  # noqa: E731
+
+    def par(rhs):
+        return [0.0, 1.0, utopia[0], nadir[0], utopia[1], nadir[1], rhs]
 
     def at(om, warm):
         return prob.solve(prob.x_of(warm.ctrl, warm.t_f), par(2.0 * om - 1.0), t_max, True, om)

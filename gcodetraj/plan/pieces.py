@@ -19,6 +19,8 @@ from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
 
 # Share of the tolerance a chord may use for its own deviation; the rest is the tube.
 CHORD_SHARE = 0.25
+# A planar circular arc's chords may deviate more: the arc's side of the chord has extra room.
+ARC_CHORD_SHARE = 0.5
 MERGE_SHARE = 0.5
 MAX_MERGED = 64
 # Tangent change (rad) above which G61 treats a junction as a corner and stops there.
@@ -38,6 +40,9 @@ class Piece:
     stop_line: int = 0  # source line of the stop or dwell at b
     straight: bool = False  # a single programmed line: only its ends may leave the chord
     flat: tuple[bool, bool, bool] = (False, False, False)  # axes this piece and its neighbours keep still
+    # A chord of a planar circular arc: the band beyond the chord on the arc's side is wider.
+    bulge: np.ndarray | None = None  # unit, in the arc's plane, from the chord towards the arc
+    bulge_room: float = 0.0  # how far the tube reaches on that side (mm)
 
     @property
     def length(self) -> float:
@@ -62,14 +67,38 @@ def tolerance_of(opts: PlannerOptions):
     return lambda seg: _tolerance(seg, opts)
 
 
+def _arc_bulge(seg: Segment, a, b, dev: float, tol: float):
+    """For a chord of a circular arc in its plane: the side the arc bulges to, and the room there.
+
+    Points beyond the chord on that side, up to eta, stay inside the annulus R +- tol and the
+    chord's wedge: eta = sqrt((R + tol)^2 - R^2 + (R - dev)^2) - (R - dev).
+    """
+    radius = float(seg.radius)
+    mid = 0.5 * (a + b)
+    out = mid - seg.center
+    out = out - (out @ seg.normal) * seg.normal
+    norm = np.linalg.norm(out)
+    if norm <= 1e-12 or dev <= 0:
+        return None, 0.0
+    inner = radius - dev
+    eta = math.sqrt((radius + tol) ** 2 - radius ** 2 + inner ** 2) - inner
+    return out / norm, eta
+
+
+def _planar_circle(seg: Segment) -> bool:
+    return seg.kind == "arc" and getattr(seg, "dr", 1.0) == 0.0 and getattr(seg, "h", 1.0) == 0.0
+
+
 def _chords(seg: Segment, tol: float) -> list[Piece]:
     out = []
-    for cp in seg.chord_pieces(CHORD_SHARE * tol):
+    share = ARC_CHORD_SHARE if _planar_circle(seg) else CHORD_SHARE
+    for cp in seg.chord_pieces(share * tol):
         a, b = seg.at(np.array([cp.u0, cp.u1]))
         if np.linalg.norm(b - a) <= 1e-9:
             continue
+        bulge, room = _arc_bulge(seg, a, b, cp.deviation, tol) if _planar_circle(seg) else (None, 0.0)
         out.append(Piece(a, b, tol - cp.deviation, seg.feed, seg.kind == "rapid", [(0.0, seg.line)],
-                         straight=seg.kind in ("line", "rapid")))
+                         straight=seg.kind in ("line", "rapid"), bulge=bulge, bulge_room=room))
     return out
 
 

@@ -178,10 +178,19 @@ class WindowLP:
                 off = coef @ (p.a - origin)
                 # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
                 # segment |m1| <= r, not an octagon: the full radius is usable.
-                octagon = 1.0 if np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12 else OCTAGON
+                planar = np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12
+                octagon = 1.0 if planar else OCTAGON
                 h = octagon * p.radius * shrink
                 low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
                 high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
+                if planar and p.bulge is not None:  # an arc chord: more room on the arc's side
+                    side = float(p.bulge @ m1)  # m1 is +-bulge in the arc's plane
+                    if abs(abs(side) - 1) < 1e-9:
+                        wide = p.bulge_room * shrink
+                        if side > 0:
+                            high[:, 1] = off[1] + wide
+                        else:
+                            low[:, 1] = off[1] - wide
                 if p.straight and n > 6:  # the middle of a programmed line stays on it
                     inner = STRAIGHT_BAND * h
                     low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
