@@ -14,14 +14,13 @@ Numbers as in the setpoint contract (table_csv.format_numbers): lossless and byt
 from __future__ import annotations
 
 import io
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from gcodetraj.emit.atomic import atomic_write
 from gcodetraj.emit.sample import TableFormatError
-from gcodetraj.emit.table_csv import _meta_text, format_numbers
+from gcodetraj.emit.table_csv import _meta_text, format_numbers, raise_bad_row
 from gcodetraj.errors import SourceSpot
 
 FORMAT = "gcodetraj-joints-1"
@@ -94,29 +93,11 @@ def read_joints_csv(path) -> JointsTable:
     except ValueError:
         data = None
     if data is None or data.shape[1] != len(COLUMNS) or not np.all(np.isfinite(data)):
-        _raise_bad_row(body, row + 1, name)
+        raise_bad_row(body, row + 1, name, COLUMNS, last_is_line=False)
     del meta["format"]
     return JointsTable(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:12], data[:, 12:14], meta)
 
 
-def _raise_bad_row(body: list[str], offset: int, name: str):
-    """Error path only: the first row that does not hold 14 finite numbers."""
-    for i, text in enumerate(body):
-        cells = text.split(",")
-        problem = None
-        if len(cells) != len(COLUMNS):
-            problem = f"expected {len(COLUMNS)} values, found {len(cells)}"
-        else:
-            try:
-                values = [float(c) for c in cells]
-            except ValueError:
-                problem = "a value is not a number"
-            else:
-                if not all(math.isfinite(v) for v in values):
-                    problem = "a value is not finite"
-        if problem:
-            raise TableFormatError(problem, SourceSpot(name, offset + i + 1, 1, text))
-    raise TableFormatError("the rows cannot be read", SourceSpot(name, offset + 1))
 
 
 def write_joints_csv(t, columns, meta: dict, path) -> None:

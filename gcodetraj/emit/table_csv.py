@@ -92,10 +92,10 @@ def read_csv(path) -> Table:
     try:
         data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
     except ValueError:
-        _raise_bad_row(body, row, name)
+        raise_bad_row(body, row, name)
     bad = ~np.all(np.isfinite(data), axis=1) | (data[:, -1] != np.trunc(data[:, -1]))
     if data.shape[1] != len(COLUMNS) or np.any(bad):
-        _raise_bad_row(body, row, name)
+        raise_bad_row(body, row, name)
     cols = [data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:13]]
     return Table(*cols, data[:, 13].astype(np.int64), meta)
 
@@ -127,13 +127,13 @@ def _read_header(lines: list[str], name: str) -> tuple[dict, int]:
     return meta, row + 1
 
 
-def _raise_bad_row(body: list[str], offset: int, name: str):
-    """Error path only: find the first row that does not hold 13 finite numbers and a line."""
+def raise_bad_row(body: list[str], offset: int, name: str, columns=COLUMNS, last_is_line: bool = True):
+    """Error path only: find the first row that does not hold finite numbers (and a whole line)."""
     for i, text in enumerate(body):
         cells = text.split(",")
         problem = None
-        if len(cells) != len(COLUMNS):
-            problem = f"expected {len(COLUMNS)} values, found {len(cells)}"
+        if len(cells) != len(columns):
+            problem = f"expected {len(columns)} values, found {len(cells)}"
         else:
             try:
                 values = [float(c) for c in cells]
@@ -142,7 +142,7 @@ def _raise_bad_row(body: list[str], offset: int, name: str):
             else:
                 if not all(math.isfinite(v) for v in values):
                     problem = "a value is not finite"
-                elif values[-1] != math.trunc(values[-1]):
+                elif last_is_line and values[-1] != math.trunc(values[-1]):
                     problem = "the line column is not a whole number"
         if problem:
             raise TableFormatError(problem, SourceSpot(name, offset + i + 1, 1, text))
