@@ -20,7 +20,7 @@ import numpy as np
 
 from gcodetraj.emit.atomic import atomic_write
 from gcodetraj.emit.sample import TableFormatError
-from gcodetraj.emit.table_csv import _meta_text, format_numbers, raise_bad_row
+from gcodetraj.emit.table_csv import _meta_text, format_numbers, raise_bad_row, read_comment_header, read_lines
 from gcodetraj.errors import SourceSpot
 
 FORMAT = "gcodetraj-joints-1"
@@ -60,23 +60,8 @@ def is_joints_csv(path) -> bool:
 def read_joints_csv(path) -> JointsTable:
     """Read a gcodetraj-joints-1 table; any defect is a TableFormatError naming the file and row."""
     name = str(path)
-    try:
-        with open(path, encoding="utf-8", newline="") as f:
-            lines = f.read().splitlines()
-    except OSError as e:
-        raise TableFormatError(f"cannot read the table: {e.strerror}", SourceSpot(name)) from None
-    except UnicodeDecodeError:
-        raise TableFormatError("the table is not UTF-8 text", SourceSpot(name)) from None
-    meta: dict = {}
-    row = 0
-    while row < len(lines) and lines[row].startswith("#"):
-        key, sep, value = lines[row][1:].partition(":")
-        if not sep or not key.strip():
-            raise TableFormatError("expected a '# key: value' line", SourceSpot(name, row + 1, 1, lines[row]))
-        meta[key.strip()] = value.strip()
-        row += 1
-    if meta.get("format") != FORMAT:
-        raise TableFormatError(f"not a {FORMAT} table (format: {meta.get('format')})", SourceSpot(name, 1))
+    lines = read_lines(path)
+    meta, row = read_comment_header(lines, name, FORMAT)
     for key in NUMERIC_KEYS:
         try:
             meta[key] = float(meta[key])

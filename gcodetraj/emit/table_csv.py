@@ -77,14 +77,7 @@ def write_csv(table: Table, path) -> None:
 def read_csv(path) -> Table:
     """Read a contract-v1 table; any defect is a TableFormatError naming the file and row."""
     name = str(path)
-    try:
-        with open(path, encoding="utf-8", newline="") as f:
-            text = f.read()
-    except OSError as e:
-        raise TableFormatError(f"cannot read the table: {e.strerror}", SourceSpot(name)) from None
-    except UnicodeDecodeError:
-        raise TableFormatError("the table is not UTF-8 text", SourceSpot(name)) from None
-    lines = text.splitlines()
+    lines = read_lines(path)
     meta, row = _read_header(lines, name)
     body = lines[row:]
     if not body:
@@ -100,7 +93,19 @@ def read_csv(path) -> Table:
     return Table(*cols, data[:, 13].astype(np.int64), meta)
 
 
-def _read_header(lines: list[str], name: str) -> tuple[dict, int]:
+def read_lines(path) -> list[str]:
+    """The lines of a table file; unreadable or non-UTF-8 files are a TableFormatError."""
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            return f.read().splitlines()
+    except OSError as e:
+        raise TableFormatError(f"cannot read the table: {e.strerror}", SourceSpot(str(path))) from None
+    except UnicodeDecodeError:
+        raise TableFormatError("the table is not UTF-8 text", SourceSpot(str(path))) from None
+
+
+def read_comment_header(lines: list[str], name: str, fmt: str) -> tuple[dict, int]:
+    """The leading '# key: value' lines as a dict, and the index of the first other line."""
     meta: dict = {}
     row = 0
     while row < len(lines) and lines[row].startswith("#"):
@@ -109,9 +114,14 @@ def _read_header(lines: list[str], name: str) -> tuple[dict, int]:
             raise TableFormatError("expected a '# key: value' line", SourceSpot(name, row + 1, 1, lines[row]))
         meta[key.strip()] = value.strip()
         row += 1
+    if meta.get("format") != fmt:
+        raise TableFormatError(f"not a {fmt} table (format: {meta.get('format')})", SourceSpot(name, 1))
+    return meta, row
+
+
+def _read_header(lines: list[str], name: str) -> tuple[dict, int]:
+    meta, row = read_comment_header(lines, name, FORMAT)
     spot = SourceSpot(name, row + 1, 1, lines[row] if row < len(lines) else "")
-    if meta.get("format") != FORMAT:
-        raise TableFormatError(f"not a {FORMAT} table (format: {meta.get('format')})", SourceSpot(name, 1))
     if meta.get("units") != "mm":
         raise TableFormatError(f"units must be mm, got {meta.get('units')}", SourceSpot(name, 1))
     for key in NUMERIC_KEYS:

@@ -23,9 +23,7 @@ FK_TOLERANCE_M = 1e-6  # the table's x, y against the spec's links: a larger gap
 
 def render_catch_plots(spec_path: str, table_path: str, outdir: str | None, fmt: str) -> list[str]:
     """Draw (a) joint profiles and (b) arm poses of a joint table planned from the catch spec; returns the files."""
-    import matplotlib
 
-    from gcodetraj.emit.atomic import atomic_write
     from gcodetraj.emit.joints_csv import read_joints_csv
     from gcodetraj.emit.sample import TableFormatError
     from gcodetraj.plan.catch_spec import load_catch_spec
@@ -44,17 +42,11 @@ def render_catch_plots(spec_path: str, table_path: str, outdir: str | None, fmt:
     title = (f"{os.path.basename(spec_path)} — catch t_c = {t_c:g} s, deceleration t_d = {t_d:.4g} s, "
              f"impact force {force:.3g} N")
     outdir = outdir or os.path.dirname(os.path.abspath(table_path))
-    os.makedirs(outdir, exist_ok=True)
     stem = os.path.splitext(os.path.basename(table_path))[0]
     figures = {"joints": joints_figure(spec, table, t_c, title), "arm": arm_figure(spec, table, t_c, t_d, title)}
-    written = []
-    for name, fig in figures.items():
-        path = os.path.join(outdir, f"{stem}-{name}.{fmt}")
-        meta = {"Date": None} if fmt == "svg" else {"Software": None}
-        with matplotlib.rc_context({"svg.hashsalt": "gcodetraj"}), atomic_write(path, "wb") as f:
-            fig.savefig(f, format=fmt, metadata=meta)
-        written.append(path)
-    return written
+    from gcodetraj.plot.save import save_figures
+
+    return save_figures(figures, outdir, stem, fmt)
 
 
 def _check_match(spec, table, spec_path, table_path) -> None:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 
-from gcodetraj.emit.atomic import atomic_write
 from gcodetraj.errors import GcodetrajError, SourceSpot
 
 FORMATS = ("png", "svg")
@@ -58,16 +57,10 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
     if not len(table) or not program.segments:
         raise GcodetrajError("nothing to plot: the program has no motion or the table no rows")
     outdir = outdir or os.path.dirname(os.path.abspath(table_path))
-    os.makedirs(outdir, exist_ok=True)
     title = _title(program_path, table, config.planner.tolerance)
     stem = os.path.splitext(os.path.basename(table_path))[0]
     figures = {"path": path_figure(program, table, tolerance_of(config.planner), title),
                "motion": kinematics_figure(program, table, verification_limits(config), title)}
-    written = []
-    for name, fig in figures.items():
-        path = os.path.join(outdir, f"{stem}-{name}.{fmt}")
-        meta = {"Date": None} if fmt == "svg" else {"Software": None}
-        with matplotlib.rc_context({"svg.hashsalt": "gcodetraj"}), atomic_write(path, "wb") as f:
-            fig.savefig(f, format=fmt, metadata=meta)
-        written.append(path)
-    return written
+    from gcodetraj.plot.save import save_figures
+
+    return save_figures(figures, outdir, stem, fmt)
