@@ -53,9 +53,13 @@ class Trajectory:
         if not pieces:
             raise ValueError("a trajectory needs at least one piece")
         self.pieces = tuple(pieces)
-        ends = np.cumsum([p.duration for p in self.pieces])
-        self.breaks = np.concatenate([[0.0], ends[:-1]])
-        self.duration = float(ends[-1])
+        hi, lo = _compensated_ends([p.duration for p in self.pieces])
+        # Piece k starts at breaks[k] + breaks_lo[k] (a double-double): a plain running sum is
+        # off by up to half an ulp of t at every break, a jump of |v| ulp(t) / 2 in position
+        # that the third differences over the period amplify past the jerk limit after hours.
+        self.breaks = np.concatenate([[0.0], hi[:-1]])
+        self._breaks_lo = np.concatenate([[0.0], lo[:-1]])
+        self.duration = float(hi[-1] + lo[-1])
         mark_t, mark_line = [], []
         for start, p in zip(self.breaks, self.pieces):
             for tau, line in p.line_marks:
@@ -90,7 +94,11 @@ class Trajectory:
         if not np.all((t >= -slack) & (t <= self.duration + slack)):
             raise ValueError(f"t outside [0, {self.duration}]")
         k = np.clip(np.searchsorted(self.breaks, t, side="right") - 1, 0, len(self.pieces) - 1)
-        tau = np.clip((t - self.breaks[k]) / self._durations[k], 0.0, 1.0)
+        local = (t - self.breaks[k]) - self._breaks_lo[k]  # t - breaks[k] is exact (Sterbenz)
+        back = (local < 0.0) & (k > 0)  # just before a true start that lies below breaks[k]
+        k[back] -= 1
+        local[back] = (t[back] - self.breaks[k[back]]) - self._breaks_lo[k[back]]
+        tau = np.clip(local / self._durations[k], 0.0, 1.0)
         tau[t >= self.duration] = 1.0  # rounding in the break times must not leave the final rest
         out = np.zeros((4, len(t), 3))
         for g, (degree, knots, derivs) in enumerate(self._groups):
@@ -108,7 +116,7 @@ class Trajectory:
             rows = np.nonzero(k == i)[0]
             if len(rows):
                 piece = self.pieces[i]
-                out[:, rows] = piece.evaluate(np.clip(t[rows] - self.breaks[i], 0.0, piece.duration))
+                out[:, rows] = piece.evaluate(np.clip(local[rows], 0.0, piece.duration))
         return out[0], out[1], out[2], out[3]
 
     def line_at(self, t) -> np.ndarray:
@@ -116,3 +124,17 @@ class Trajectory:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         i = np.clip(np.searchsorted(self._mark_t, t, side="right") - 1, 0, len(self._mark_t) - 1)
         return self._mark_line[i]
+
+
+def _compensated_ends(durations) -> tuple[np.ndarray, np.ndarray]:
+    """Running sums of ``durations`` as hi + lo pairs, exact to about ulp(hi)^2 (Neumaier)."""
+    hi = np.empty(len(durations))
+    lo = np.empty(len(durations))
+    s, c = 0.0, 0.0
+    for i, d in enumerate(durations):
+        total = s + d
+        c += (s - total) + d if abs(s) >= abs(d) else (d - total) + s
+        s = total
+        hi[i] = s + c
+        lo[i] = c - (hi[i] - s)
+    return hi, lo

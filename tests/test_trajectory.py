@@ -89,3 +89,24 @@ def test_bad_pieces_and_times_are_refused():
     with pytest.raises(ValueError):
         traj.at([1.1])
     assert not traj.pieces[0].ctrl.flags.writeable
+
+
+def test_piece_starts_are_exact_after_hours_of_motion():
+    """tiger.nc (19,000 s) failed the dense check: a plain running sum of the durations put
+    each piece up to half an ulp of t off its true start, a position jump of |v| ulp / 2 that
+    the third differences over 1 ms lift past jmax. Local times must be exact."""
+    from fractions import Fraction
+
+    long_wait, short_wait = 16498.3, 0.7000000000000001
+    exact = Fraction(long_wait) + Fraction(short_wait)
+    assert abs(Fraction(long_wait + short_wait) - exact) > 1e-13  # a plain sum rounds here
+    rng = np.random.default_rng(3)
+    motion = TrajectoryPiece(np.cumsum(rng.uniform(5.0, 10.0, (8, 3)), axis=0), 0.25)
+    traj = Trajectory([TrajectoryPiece.dwell(motion.ctrl[0], long_wait, 1),
+                       TrajectoryPiece.dwell(motion.ctrl[0], short_wait, 2), motion])
+    alone = Trajectory([motion])
+    t = float(exact) + np.linspace(0.001, 0.249, 50)
+    local = np.array([float(Fraction(x) - exact) for x in t])
+    for got, want in zip(traj.at(t), alone.at(local)):
+        scale = np.max(np.abs(want)) + 1.0
+        assert np.max(np.abs(got - want)) <= 1e-12 * scale
