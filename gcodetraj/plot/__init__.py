@@ -1,4 +1,5 @@
-"""Plots of a compiled table (matplotlib, Agg backend). Imported only by `gcodetraj plot`.
+"""Plots (matplotlib, Agg backend), imported only when a plot is asked for.
 
-Entry call: gcodetraj.plot.render.render_plots.
+Entry calls: gcodetraj.plot.render.render_plots (`gcodetraj plot`: a compiled table) and
+gcodetraj.plot.front.front_figure (`gcodetraj pareto --plot`: the time-jerk front).
 """
