@@ -80,7 +80,7 @@ def _report(program, config, plan, table, check, wall) -> dict:
     }
 
 
-MODES = ("coupled", "exact", "grid")
+MODES = ("coupled", "exact", "stop", "grid")
 
 
 def _plan(program, config, mode: str, progress):
@@ -90,7 +90,7 @@ def _plan(program, config, mode: str, progress):
         return plan_coupled(program, config, progress)
     from gcodetraj.plan.exact import plan_exact
 
-    return plan_exact(program, config, method="hull" if mode == "exact" else "grid")
+    return plan_exact(program, config, method="grid" if mode == "grid" else "hull", stop_every_block=mode == "stop")
 
 
 def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
@@ -98,8 +98,10 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     """Load, plan, sample and densely check a program. Raises GcodetrajError on any failure.
 
     ``mode``: "coupled" (reshape within the tolerance, the default), "exact" (time-optimal along
-    the unchanged path) or "grid" (the thesis's grid-only baseline, for comparison; its tables
-    usually fail the dense check). ``progress(done_pieces, total_pieces)`` goes to the planner."""
+    the unchanged path), "stop" (exact mode with a stop at the end of every block, the
+    exact-stop baseline) or "grid" (the thesis's grid-only baseline, for comparison; its tables
+    usually fail the dense check). ``config.planner.exact_spans`` sets N for exact/stop/grid.
+    ``progress(done_pieces, total_pieces)`` goes to the planner."""
     from gcodetraj.emit.sample import sample
     from gcodetraj.gcode.load import load_program
     from gcodetraj.plan.pieces import tolerance_of

@@ -87,11 +87,11 @@ def with_limits(fn):
     return fn
 
 
-def _config(machine, vmax, amax, jmax, tol, period=None):
+def _config(machine, vmax, amax, jmax, tol, period=None, spans=None):
     from gcodetraj.config import load_machine
 
     return load_machine(machine, {"limits": {"vmax": vmax, "amax": amax, "jmax": jmax},
-                                  "planner": {"tolerance": tol, "period": period}})
+                                  "planner": {"tolerance": tol, "period": period, "exact_spans": spans}})
 
 
 @click.group(help="Compile CNC G-code into time-optimal, jerk-limited setpoint tables.\n\n" + DEFAULTS_HELP)
@@ -186,13 +186,17 @@ def _columns(ctx, param, value):
 @click.option("--jobs", "-j", "workers", type=click.IntRange(min=1), default=1, show_default=True,
               help="Programs compiled in parallel (worker processes); 1 = in this process.")
 @click.option("--scheduler", help="Run on a Dask cluster: tcp://HOST:PORT of its scheduler.")
-@click.option("--mode", type=click.Choice(["coupled", "exact", "grid"]), default="coupled", show_default=True,
-              help="Planner: coupled (reshape within the tolerance), exact (along the unchanged path), "
-                   "grid (the thesis baseline, for comparison).")
+@click.option("--mode", type=click.Choice(["coupled", "exact", "stop", "grid"]), default="coupled", show_default=True,
+              help="Planner: coupled (reshape within the tolerance), exact (time-optimal along the unchanged "
+                   "path, stopping only where the geometry needs it), stop (exact, with a stop after every "
+                   "block: the exact-stop baseline), grid (the thesis's grid-only baseline, for comparison; "
+                   "its tables fail verify).")
+@click.option("--spans", type=int, help="exact/stop/grid: knot spans N per smooth piece, 4..400 "
+                                        "(default: [planner] exact_spans, else from the piece's length and turning).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 @_reported
 def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt, columns, report_path,
-            workers, scheduler, mode, quiet):
+            workers, scheduler, mode, spans, quiet):
     from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
     from gcodetraj.progress import progress_bar, wanted
 
@@ -200,7 +204,7 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
         raise click.UsageError("--columns goes with --format halstreamer")
     if scheduler and output == "-":
         raise click.UsageError("-o - (standard output) cannot be used with --scheduler")
-    config = _config(machine, vmax, amax, jmax, tol, period)
+    config = _config(machine, vmax, amax, jmax, tol, period, spans)
     try:
         jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"), mode)
     except BatchUsageError as e:

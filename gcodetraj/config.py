@@ -28,6 +28,7 @@ PERIOD_RANGE = (1e-5, 0.1)  # s: 10 us .. 100 ms
 # Below this the solver's feasibility tolerance and float rounding of mm coordinates swamp it.
 MIN_TOLERANCE = 1e-6  # mm
 MAX_TOLERANCE = 100.0  # mm
+EXACT_SPANS_RANGE = (4, 400)  # knot spans N of alpha per smooth piece in exact mode
 
 
 def _axis_triple(name: str, value) -> tuple[float, float, float]:
@@ -75,6 +76,7 @@ class PlannerOptions(BaseModel):
     exact_tolerance: float = 0.001  # G61 exact path: interpolation tolerance, mm
     control_points: int = 12  # cubic B-spline control points per planned piece
     max_window: int = 12  # most pieces in one rolling-horizon window
+    exact_spans: int | None = None  # exact/stop/grid modes: spans N per smooth piece (None: from the piece)
 
     @field_validator("period")
     @classmethod
@@ -100,6 +102,19 @@ class PlannerOptions(BaseModel):
     def _ctrl(cls, v):
         if not 6 <= v <= 40:
             raise ValueError(f"control_points = {v} is out of range: expected 6 <= control_points <= 40")
+        return v
+
+    @field_validator("exact_spans", mode="before")
+    @classmethod
+    def _spans(cls, v):
+        if v is None:
+            return v
+        lo, hi = EXACT_SPANS_RANGE
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ValueError(f"exact_spans = {v!r} is not a whole number: expected an integer "
+                             f"{lo} <= exact_spans <= {hi}")
+        if not lo <= v <= hi:
+            raise ValueError(f"exact_spans = {v} is out of range: expected {lo} <= exact_spans <= {hi}")
         return v
 
     @field_validator("max_window")
@@ -135,15 +150,53 @@ def read_toml(path, what: str) -> dict:
         raise ConfigError(f"{what} is not valid TOML: {e}", SourceSpot(name)) from None
 
 
+def _locate(path: str, loc: tuple, at_key: bool = False) -> SourceSpot:
+    """Where ``[section] key = value`` sits in a TOML file (line, and column of the value or
+    with ``at_key`` of the key); the file alone when it cannot be found (a dotted key, an
+    inline table)."""
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return SourceSpot(path)
+    if len(loc) < 2:
+        return SourceSpot(path)
+    section, key = str(loc[0]), str(loc[1])
+    table = None
+    for no, text in enumerate(lines, 1):
+        bare = text.strip()
+        if bare.startswith("[") and not bare.startswith("[["):
+            table = bare.strip("[]").strip().strip('"')
+            continue
+        name, eq, _ = bare.partition("=")
+        if eq and table == section and name.strip().strip('"') == key:
+            if at_key:
+                return SourceSpot(path, no, len(text) - len(text.lstrip()) + 1, text)
+            col = text.index("=") + 1
+            col += len(text[col:]) - len(text[col:].lstrip())
+            return SourceSpot(path, no, col + 1, text)
+    return SourceSpot(path)
+
+
 def load_machine(path: str | None, overrides: dict | None = None) -> MachineConfig:
-    """Read a machine file (or the defaults) and apply flag overrides {"limits": {...}, "planner": {...}}."""
-    source = path or "<command line>"
+    """Read a machine file (or the defaults) and apply flag overrides {"limits": {...}, "planner": {...}}.
+
+    A bad value is reported at its place: ``FILE:LINE:COL`` in the machine file, or
+    ``<command line>`` when a flag gave it."""
     data: dict = read_toml(path, "machine file") if path is not None else {}
+    flagged = set()
     for section, values in (overrides or {}).items():
         merged = dict(data.get(section, {}))
-        merged.update({k: v for k, v in values.items() if v is not None})
+        given = {k: v for k, v in values.items() if v is not None}
+        merged.update(given)
+        flagged.update((section, k) for k in given)
         data[section] = merged
     try:
         return MachineConfig.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(_first_message(e), SourceSpot(source)) from None
+        first = e.errors()[0]
+        loc = tuple(first["loc"])
+        if path is None or loc[:2] in flagged:
+            spot = SourceSpot("<command line>")
+        else:
+            spot = _locate(path, loc, at_key=first["type"] == "extra_forbidden")
+        raise ConfigError(_first_message(e), spot) from None

@@ -1,18 +1,30 @@
 """Exact-path planner: tables on the programmed path, limits guaranteed, ends at rest."""
 
+import json
+import math
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from gcodetraj.api import verification_limits
+from gcodetraj.api import compile_program, verification_limits
+from gcodetraj.cli import main as cli_main
 from gcodetraj.config import load_machine
 from gcodetraj.emit.sample import sample
+from gcodetraj.emit.table_csv import read_csv
 from gcodetraj.errors import ConfigError
 from gcodetraj.gcode.load import load_program
+from gcodetraj.geometry.base import PathControl
+from gcodetraj.geometry.spline import Spline
+from gcodetraj.plan import exact as exact_mod
 from gcodetraj.plan.exact import ExactStats, _Problem, _solve_hull, plan_exact
-from gcodetraj.plan.exact_path import Ease, SmoothPath, smooth_chains
+from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, Sub, smooth_chains
 from gcodetraj.plan.exact_time import PathPiece
+from gcodetraj.spline.bspline import clamped_knots
 from gcodetraj.verify import verify_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,3 +103,204 @@ def test_bad_options_are_clean_errors(tmp_path):
         plan_exact(program, CONFIG, method="fast")
     with pytest.raises(ConfigError):
         plan_exact(program, CONFIG, n_spans=1)
+
+
+# --- the rigorous bounds against a dense evaluation (Hypothesis) ---------------------------
+
+
+DENSE = 48  # evaluation points per sub-interval, ends included
+
+
+def _random_case(rng_or_draw):
+    """(path, n, m, alpha) from a seed: a random cubic or quintic B-spline path in 3-D, N spans
+    of alpha with m sub-intervals each, a random ramp width and random positive alpha points."""
+    rng = np.random.default_rng(rng_or_draw)
+    degree = int(rng.choice([3, 5]))
+    n_ctrl = int(rng.integers(degree + 1, degree + 8))
+    pts = rng.uniform(-30.0, 30.0, (n_ctrl, 3)) * rng.choice([0.0, 1.0], 3, p=[0.2, 0.8])
+    seg = Spline(pts, degree, 1, 1e6, PathControl(), knots=clamped_knots(degree, n_ctrl))
+    n, m = int(rng.integers(4, 13)), int(rng.integers(1, 5))
+    path = SmoothPath(Chain([Sub(seg, 0.0, 1.0)]), Ease(float(rng.uniform(2.0 / n, 0.5))))
+    alpha = rng.uniform(0.0, 1.0, n + 3) ** rng.uniform(0.5, 3.0) * 10.0 ** rng.uniform(-2.0, 3.0)
+    return path, n, m, np.maximum(alpha, 1e-9)
+
+
+def _bound_violations(path, n, m, alpha):
+    """Sub-intervals where the dense |v|, |a| or |j| of alpha on the path exceeds the rigorous
+    bound of exact._Problem (per axis); the largest dense / bound ratio over all of them."""
+    prob = _Problem(path, n, LIMITS, m)
+    bounds = prob.motion_bounds(alpha)
+    piece = PathPiece(path, alpha)
+    worst = 0.0
+    for k in range(n * m):
+        w = np.linspace(k, k + 1, DENSE) / (n * m)
+        al, be, ga = (x[:, None] for x in piece.states(w))
+        _, s1, s2, s3 = path.derivatives(w)
+        dense = [np.sqrt(al) * s1, s2 * al + s1 * be, np.sqrt(al) * (s3 * al + 3.0 * s2 * be + s1 * ga)]
+        for d, b in zip(dense, bounds):
+            peak = np.abs(d).max(axis=0) - 1e-12 * float(b[k].max())  # rounding of the evaluation
+            ratio = np.divide(peak, b[k], out=np.where(peak > 0, np.inf, 0.0), where=b[k] > 0)
+            worst = max(worst, float(ratio.max()))
+    return worst
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**32 - 1))
+def test_hull_bounds_hold_densely_on_random_paths(seed):
+    """Every sub-interval's rigorous v, a, j bound is at least the dense maximum there."""
+    assert _bound_violations(*_random_case(seed)) <= 1.0 + 1e-9
+
+
+def test_tampered_gamma_bound_is_caught(monkeypatch):
+    """The printed (4.27), gamma with an extra 1/2, halves the jerk bound's gamma term: the same
+    dense check then finds jerk above the 'bound' (so the test above can fail)."""
+    real = exact_mod.sub_operators
+
+    def printed(n, m):
+        ea, eb, eg = real(n, m)
+        return ea, eb, 0.5 * eg
+
+    honest = max(_bound_violations(*_random_case(seed)) for seed in range(12))
+    assert honest <= 1.0 + 1e-9
+    monkeypatch.setattr(exact_mod, "sub_operators", printed)
+    tampered = max(_bound_violations(*_random_case(seed)) for seed in range(12))
+    assert tampered > 1.05
+
+
+# --- straight lines against the analytic jerk-limited rest-to-rest time --------------------
+
+
+def s_curve_time(L: float, v: float, a: float, j: float) -> float:
+    """Minimum time of a rest-to-rest move over distance L with |v| <= v, |a| <= a, |j| <= j
+    (the 7-phase S-curve, with the cases where v or a is not reached)."""
+    if v * j >= a * a:  # a is reached on the way to v
+        if L >= v * (v / a + a / j):
+            return L / v + v / a + a / j
+    elif L >= 2.0 * v * math.sqrt(v / j):  # v is reached before a
+        return L / v + 2.0 * math.sqrt(v / j)
+    if L <= 2.0 * a**3 / j**2:  # neither v nor a: four jerk phases
+        return 4.0 * (L / (2.0 * j)) ** (1.0 / 3.0)
+    peak = 0.5 * (-a * a / j + math.sqrt(a**4 / j**2 + 4.0 * a * L))  # a reached, v not
+    return 2.0 * (peak / a + a / j)
+
+
+def test_s_curve_time_cases():
+    """The analytic reference itself: continuous across its cases, and the textbook values."""
+    assert s_curve_time(100, 80, 500, 10000) == pytest.approx(100 / 80 + 80 / 500 + 500 / 10000)
+    assert s_curve_time(100, 80, 2000, 5000) == pytest.approx(100 / 80 + 2 * math.sqrt(80 / 5000))
+    assert s_curve_time(0.5, 80, 500, 10000) == pytest.approx(4 * (0.25 / 10000) ** (1 / 3))
+    for v, a, j in ((80, 500, 10000), (80, 2000, 5000), (300, 200, 1e5)):
+        for L in np.geomspace(1e-3, 1e3, 200):
+            t0, t1 = s_curve_time(L, v, a, j), s_curve_time(L * (1 + 1e-9), v, a, j)
+            assert 0 <= t1 - t0 <= 1e-6 * t0
+
+
+# (L, vmax, amax, jmax): v and a reached; v reached, a not (v j < a^2); a reached, v not;
+# neither (four jerk phases); a long acceleration-limited move
+LINES = {"v-and-a": (100, 80, 500, 10000), "v-not-a": (100, 80, 2000, 5000), "a-not-v": (5, 80, 500, 10000),
+         "jerk-only": (0.5, 80, 500, 10000), "a-limited": (300, 300, 200, 100000)}
+# coupled mode (gcodetraj/plan/coupled.py) measured 1.10, 1.19 and 1.24 of the optimum on these
+COUPLED_SLOW = {"v-and-a", "jerk-only", "a-limited"}
+
+
+def _line_ratio(tmp_path, case, mode):
+    L, v, a, j = LINES[case]
+    f = tmp_path / "line.ngc"
+    f.write_text(f"G21 G90\nG0 X0 Y0\nF100000\nG1 X{L}\nM2\n")  # F far above vmax: only the limits count
+    config = load_machine(None, {"limits": {"vmax": v, "amax": a, "jmax": j}})
+    result = compile_program(str(f), config, mode=mode)  # raises unless the dense check passed
+    return result.report["motion_time_s"] / s_curve_time(L, v, a, j)
+
+
+@pytest.mark.parametrize("case", sorted(LINES))
+def test_exact_mode_on_a_line_is_near_the_analytic_optimum(tmp_path, case):
+    ratio = _line_ratio(tmp_path, case, "exact")
+    assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.xfail(
+    c in COUPLED_SLOW, strict=True, reason="coupled mode is more than 10 % above the optimum here")) for c in sorted(LINES)])
+def test_coupled_mode_on_a_line_is_near_the_analytic_optimum(tmp_path, case):
+    ratio = _line_ratio(tmp_path, case, "coupled")
+    assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
+
+
+def test_exact_mode_on_a_diagonal_line(tmp_path):
+    """Per-axis limits on a 3-D line: the path limits are the tightest axis's over its share."""
+    f = tmp_path / "diag.ngc"
+    f.write_text("G21 G90\nG0 X0 Y0 Z0\nF100000\nG1 X60 Y-40 Z20\nM2\n")
+    lim = {"vmax": [80, 60, 90], "amax": [500, 800, 300], "jmax": [10000, 20000, 5000]}
+    d = np.abs([60.0, -40.0, 20.0])
+    L = float(np.linalg.norm(d))
+    v, a, j = (min(np.array(lim[k]) / (d / L)) for k in ("vmax", "amax", "jmax"))
+    result = compile_program(str(f), load_machine(None, {"limits": lim}), mode="exact")
+    ratio = result.report["motion_time_s"] / s_curve_time(L, v, a, j)
+    assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
+
+
+# --- baselines and options -------------------------------------------------------------
+
+def test_grid_method_fails_verify_on_the_star(tmp_path):
+    sys.path.insert(0, str(ROOT / "bench"))
+    from star_sample import star_gcode
+
+    program = _program(tmp_path, star_gcode())
+    plan = plan_exact(program, CONFIG, method="grid", n_spans=30)
+    _, check = _check(program, plan)
+    failed = {c.name for c in check.checks if not c.ok}
+    assert failed & {"a-column", "j-column"}, check.summary()
+    assert "contour" not in failed
+    hull = plan_exact(program, CONFIG, n_spans=30)
+    assert _check(program, hull)[1].ok
+
+
+TWO_BLOCKS = "G21 G17 G90\nG0 X0 Y0\nF4000\nG1 X20 Y0\nG1 X40 Y0\nM2\n"  # collinear: one smooth piece
+
+
+def test_stop_mode_stops_after_every_block_and_is_slower(tmp_path):
+    f = tmp_path / "two.ngc"
+    f.write_text(TWO_BLOCKS)
+    times = {}
+    for mode in ("exact", "stop"):
+        out, rep = tmp_path / f"{mode}.csv", tmp_path / f"{mode}.json"
+        res = CliRunner().invoke(cli_main, ["compile", str(f), "--mode", mode, "-o", str(out), "--report", str(rep), "-q"])
+        assert res.exit_code == 0, res.output
+        report = json.loads(rep.read_text())
+        assert report["mode"] == mode
+        times[mode] = report["motion_time_s"]
+        pieces = report["solver"]["pieces"]
+        assert pieces == (1 if mode == "exact" else 2)
+    assert times["stop"] > times["exact"] * 1.05
+    table = read_csv(str(tmp_path / "stop.csv"))
+    mid = np.argmin(np.abs(table.p[:, 0] - 20.0))
+    assert np.abs(table.v[mid]).max() < 1.0  # at rest (within one servo step) at the block end
+
+
+def test_leading_dwell_is_kept_in_exact_mode(tmp_path):
+    program = _program(tmp_path, "G21 G90\nG0 X0 Y0\nG4 P0.25\nF4000\nG1 X10\nM2\n")
+    plan = plan_exact(program, CONFIG)
+    assert plan.trajectory.pieces[0].duration == pytest.approx(0.25)
+    moving = plan_exact(_program(tmp_path, "G21 G90\nG0 X0 Y0\nF4000\nG1 X10\nM2\n"), CONFIG)
+    assert plan.trajectory.duration == pytest.approx(moving.trajectory.duration + 0.25)
+
+
+def test_spans_option_and_its_errors(tmp_path):
+    f = tmp_path / "two.ngc"
+    f.write_text(TWO_BLOCKS)
+    machine = tmp_path / "m.toml"
+    machine.write_text("[limits]\nvmax = 80\n\n[planner]\nexact_spans = 3\n")
+    runner = CliRunner()
+    res = runner.invoke(cli_main, ["compile", str(f), "--mode", "exact", "--machine", str(machine), "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and not (tmp_path / "t.csv").exists()
+    assert f"{machine}:5:15: error: planner.exact_spans" in res.output and "4 <= exact_spans <= 400" in res.output
+    assert "Traceback" not in res.output
+    machine.write_text("[planner]\nexact_spans = 12.5\n")
+    res = runner.invoke(cli_main, ["compile", str(f), "--mode", "exact", "--machine", str(machine), "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and f"{machine}:2:15: error" in res.output and "whole number" in res.output
+    res = runner.invoke(cli_main, ["compile", str(f), "--mode", "exact", "--spans", "1000", "-o", str(tmp_path / "t.csv")])
+    assert res.exit_code == 1 and "<command line>: error: planner.exact_spans" in res.output
+    assert not (tmp_path / "t.csv").exists()
+    machine.write_text("[planner]\nexact_spans = 24\n")
+    assert load_machine(str(machine)).planner.exact_spans == 24
+    plan = plan_exact(_program(tmp_path, TWO_BLOCKS), load_machine(str(machine)))
+    assert plan.trajectory.pieces[0].n_spans == 24

@@ -3,7 +3,11 @@
 The programmed path is kept unchanged. It is cut into smooth pieces (exact_path.py); on each
 piece the time-optimal problem in the parameter domain is solved with hull-guaranteed limits
 (exact_nlp.py, METHOD.md errata 4, 6, 7) and turned into a time trajectory evaluated exactly
-(exact_time.py). After every solve the rigorous span bounds are re-evaluated in numpy and, if
+(exact_time.py). The hull bounds are taken on m sub-intervals of every span of alpha (the
+Bezier points of alpha, beta, gamma there and the path-derivative bounds there), which keeps
+the maxima of the path and of the states from meeting at different places of a wide span;
+with N = 150 the motion is within 7 % of the grid method's while the grid method breaks the
+limits. After every solve the rigorous bounds are re-evaluated in numpy and, if
 the solver left any ratio above 1, alpha is scaled down (v ~ sqrt(lambda), a ~ lambda,
 j ~ lambda^1.5), so the guarantee never rests on the solver's tolerance. If IPOPT fails the
 (scaled) initial guess is used: every positive alpha can be scaled into the limits, so a
@@ -19,14 +23,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gcodetraj.config import MachineConfig
+from gcodetraj.config import EXACT_SPANS_RANGE, MachineConfig
 from gcodetraj.errors import ConfigError, GcodetrajError, InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
-from gcodetraj.plan.coupled import PlanResult, PlanStats
-from gcodetraj.plan.exact_nlp import X_MIN, grid_bounds, grid_solver, hull_solver, operators
+from gcodetraj.geometry.spline import Spline
+from gcodetraj.plan.coupled import PlanResult, PlanStats, _leading_dwells
+from gcodetraj.plan.exact_nlp import (
+    X_MIN,
+    grid_bounds,
+    grid_points,
+    grid_solver,
+    hull_solver,
+    sub_operators,
+)
 from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, smooth_chains
 from gcodetraj.plan.exact_time import PathPiece
 from gcodetraj.trajectory import Trajectory, TrajectoryPiece
+
 
 @dataclass
 class ExactStats(PlanStats):
@@ -36,76 +49,108 @@ class ExactStats(PlanStats):
     iterations: int = 0
 
 
-MIN_SPANS, MAX_SPANS = 4, 400
-EASE_SPANS = 2.0  # width of each end ramp of g, in spans
+MIN_SPANS, MAX_SPANS = EXACT_SPANS_RANGE
+EASE_SPANS = 2.0  # least width of each end ramp of g, in spans (see ramp_width)
+SUB_TOTAL = 160  # about this many constraint sub-intervals per piece (m per span, SUB_MIN..SUB_MAX)
+SUB_MIN, SUB_MAX = 2, 8
+SUB_PLAIN = 4  # sub-intervals per span on pieces of lines and arcs only
 SAFETY = 1.0 - 1e-9  # the guarantee keeps this much below the limits
+
+
+def sub_per_span(n: int) -> int:
+    """Sub-intervals m per span: finer constraints for few spans, the solve's size kept near
+    SUB_TOTAL (its cost grows with N m, its conservatism falls with it)."""
+    return int(np.clip(round(SUB_TOTAL / n), SUB_MIN, SUB_MAX))
 
 
 def default_spans(path: SmoothPath, v: float, a: float) -> int:
     """More spans for longer pieces (per v^2/a, the distance of a full speed change) and for
-    more turning (one per 15 degrees)."""
+    more turning (one per 15 degrees); at least 32, which keeps a straight line within a few
+    per cent of the analytic jerk-limited time."""
     scale = v * v / a
     n = 8 + path.length / scale + path.turning() / (math.pi / 12)
-    return int(np.clip(math.ceil(n), 10, 120))
+    return int(np.clip(16 * math.ceil(n / 16), 32, 128))  # multiples of 16: few solvers to build
 
 
 class _Problem:
-    """One piece's numbers: span bounds, normalisation, initial guess, rigorous check."""
+    """One piece's numbers: sub-interval bounds, normalisation, initial guess, rigorous check.
 
-    def __init__(self, path: SmoothPath, n: int, limits):
-        self.path, self.n = path, n
+    Every span of alpha is cut into ``m`` equal sub-intervals; on each, the rigorous bounds P
+    of |s~'|, |s~''|, |s~'''| per axis (exact_path.py) and the Bezier points of alpha, beta,
+    gamma there (exact_nlp.sub_operators) give the hull bounds of METHOD.md erratum 6. Narrow
+    intervals keep the maxima of the path and of the states from being taken at different
+    places of a wide span.
+    """
+
+    def __init__(self, path: SmoothPath, n: int, limits, m: int | None = None):
+        m = sub_per_span(n) if m is None else m
+        self.path, self.n, self.m = path, n, m
         self.v, self.a, self.j = limits
-        h = 1.0 / n
-        self.P = np.stack([path.bounds(k * h, (k + 1) * h) for k in range(n)])  # (N, 3 orders, 3 axes)
-        self.feed = np.array([path.feed_of_range(k * h, (k + 1) * h) for k in range(n)])
-        # alpha_ref: the speed limit on the fastest span sets the scale of x = alpha / alpha_ref
+        h = 1.0 / (n * m)
+        self.P = np.stack([path.bounds(k * h, (k + 1) * h) for k in range(n * m)])  # (S, 3 orders, 3 axes)
+        self.feed = np.array([path.feed_of_range(k * h, (k + 1) * h) for k in range(n * m)])
+        # the axes that move; one with bounds at rounding level only (a plane's normal) is left
+        # to certify, which checks every axis
+        size = self.P.max(axis=(0, 2), keepdims=True)
+        self.axes = np.nonzero(np.any(self.P > 1e-9 * size, axis=(0, 1)))[0]
+        self.ea, self.eb, self.eg = sub_operators(n, m)
+        # alpha_ref: the speed limit on the fastest sub-interval sets the scale of x = alpha / alpha_ref
         top = np.max(self.P[:, 0, :] / self.v)
         self.alpha_ref = 1.0 / top**2 if top > 0 else 1.0
-        self.ub = self._x_upper()
+        self.a_upper = self._a_upper()
 
-    def _x_upper(self) -> np.ndarray:
-        """Velocity and feed as upper bounds on each alpha point (max over its spans)."""
+    def _a_upper(self) -> np.ndarray:
+        """Velocity and feed as upper bounds on alpha over each sub-interval (physical units)."""
         with np.errstate(divide="ignore"):
-            per_span = np.min((self.v / self.P[:, 0, :]) ** 2, axis=1)
+            per = np.min((self.v / self.P[:, 0, :]) ** 2, axis=1)
             speed = np.linalg.norm(self.P[:, 0, :], axis=1)
-            per_span = np.minimum(per_span, np.where(np.isfinite(self.feed), (self.feed / speed) ** 2, np.inf))
-        ub = np.full(self.n + 3, np.inf)
-        for k in range(self.n):
-            ub[k:k + 4] = np.minimum(ub[k:k + 4], per_span[k])
-        return ub / self.alpha_ref
+            return np.minimum(per, np.where(np.isfinite(self.feed), (self.feed / speed) ** 2, np.inf))
 
     def hull_params(self) -> np.ndarray:
-        r, P = self.alpha_ref, self.P
-        pa2, pa1 = P[:, 1] * r / self.a, P[:, 0] * r / self.a
-        q = r**1.5 / self.j
-        return np.hstack([pa2, pa1, P[:, 2] * q, 3.0 * P[:, 1] * q, P[:, 0] * q]).ravel()
+        r, P, ax, n = self.alpha_ref, self.P, self.axes, self.n
+        q = r**1.5 / self.j[ax]
+        parts = [P[:, 1, ax] * r / self.a[ax], P[:, 0, ax] * r / self.a[ax] * n,
+                 P[:, 2, ax] * q, 3.0 * P[:, 1, ax] * q * n, P[:, 0, ax] * q * n * n]
+        return np.concatenate([c.T.ravel() for c in parts])  # (part, axis, sub-interval)
+
+    def state_bounds(self, alpha: np.ndarray):
+        """Per sub-interval: max alpha, max |beta|, max |gamma| over its Bezier points."""
+        A = np.maximum((self.ea @ alpha).reshape(-1, 4).max(axis=1), 0.0)
+        B = np.abs(self.eb @ alpha).reshape(-1, 3).max(axis=1)
+        G = np.abs(self.eg @ alpha).reshape(-1, 2).max(axis=1)
+        return A, B, G
 
     def guess(self) -> np.ndarray:
-        x = np.minimum(self.ub, 1.0)
-        x[1:-1] = np.maximum(x[1:-1], X_MIN)
-        x[0] = x[-1] = 0.0
-        return x
+        """Alpha points under every local cap they act on, in units of alpha_ref: speed and
+        feed, and the alpha terms alone of the acceleration and jerk bounds (P2 A <= a,
+        P3 A^1.5 <= j); certify then scales for the beta and gamma terms."""
+        ub = np.full(self.n + 3, np.inf)
+        with np.errstate(divide="ignore"):
+            cap = np.minimum(np.min(self.a / self.P[:, 1], axis=1), np.min((self.j / self.P[:, 2]) ** (2 / 3), axis=1))
+        per_span = np.minimum(self.a_upper, cap).reshape(self.n, self.m).min(axis=1) / self.alpha_ref
+        for k in range(self.n):
+            ub[k:k + 4] = np.minimum(ub[k:k + 4], per_span[k])
+        return np.maximum(np.minimum(ub, 1.0), X_MIN)
+
+    def motion_bounds(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rigorous upper bounds of |v|, |a|, |j| per sub-interval and axis, each (S, 3), for
+        alpha (physical units): METHOD.md erratum 6 on each sub-interval."""
+        A, B, G = (x[:, None] for x in self.state_bounds(alpha))
+        P1, P2, P3 = self.P[:, 0], self.P[:, 1], self.P[:, 2]
+        return P1 * np.sqrt(A), P2 * A + P1 * B, np.sqrt(A) * (P3 * A + 3.0 * P2 * B + P1 * G)
 
     def ratios(self, alpha: np.ndarray) -> tuple[float, float, float, float]:
-        """Worst rigorous v, a, j, feed ratios of alpha (physical units) over every span."""
-        _, db, dg = operators(self.n)
-        cb, cg = np.abs(db @ alpha), np.abs(dg @ alpha)
-        k = np.arange(self.n)
-        A = np.max(np.stack([alpha[k + i] for i in range(4)]), axis=0)[:, None]
-        B = np.max(np.stack([cb[k + i] for i in range(3)]), axis=0)[:, None]
-        G = np.max(np.stack([cg[k + i] for i in range(2)]), axis=0)[:, None]
-        P1, P2, P3 = self.P[:, 0], self.P[:, 1], self.P[:, 2]
-        rv = np.max(P1 * np.sqrt(A) / self.v)
-        ra = np.max((P2 * A + P1 * B) / self.a)
-        rj = np.max(np.sqrt(A) * (P3 * A + 3.0 * P2 * B + P1 * G) / self.j)
-        with np.errstate(invalid="ignore"):
-            rf = np.nanmax(np.linalg.norm(P1, axis=1) * np.sqrt(A[:, 0]) / self.feed)
-        return float(rv), float(ra), float(rj), float(rf)
+        """Worst rigorous v, a, j, feed ratios of alpha (physical units) over every sub-interval."""
+        bv, ba, bj = self.motion_bounds(alpha)
+        A = self.state_bounds(alpha)[0]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rf = np.nanmax(np.linalg.norm(self.P[:, 0], axis=1) * np.sqrt(A) / self.feed)
+        return float(np.max(bv / self.v)), float(np.max(ba / self.a)), float(np.max(bj / self.j)), float(rf)
 
     def certify(self, alpha: np.ndarray) -> np.ndarray:
         rv, ra, rj, rf = self.ratios(alpha)
         worst = [1.0]
-        if rv > 0:
+        if max(rv, rf) > 0:
             worst.append(1.0 / max(rv, rf) ** 2)
         if ra > 0:
             worst.append(1.0 / ra)
@@ -115,38 +160,32 @@ class _Problem:
 
 
 def _solve_hull(prob: _Problem, stats: PlanStats) -> np.ndarray:
-    n = prob.n
-    solver, nx, ng = hull_solver(n)
+    n, S = prob.n, prob.n * prob.m
+    solver, _, _ = hull_solver(n, prob.m, max(len(prob.axes), 1))
     x0 = prob.certify(prob.guess() * prob.alpha_ref) / prob.alpha_ref  # a feasible start
-    x0[1:-1] = np.maximum(x0[1:-1], X_MIN)
-    _, db, dg = operators(n)
-    k = np.arange(n)
-    A0 = np.max(np.stack([x0[k + i] for i in range(4)]), axis=0)
-    B0 = np.max(np.stack([np.abs(db @ x0)[k + i] for i in range(3)]), axis=0)
-    G0 = np.max(np.stack([np.abs(dg @ x0)[k + i] for i in range(2)]), axis=0)
-    lbx = np.concatenate([np.r_[0.0, np.full(n + 1, X_MIN), 0.0], np.full(n, X_MIN), np.zeros(2 * n)])
-    ubx = np.concatenate([prob.ub, np.full(3 * n, np.inf)])
-    ubx[0] = ubx[n + 2] = 0.0
+    x0 = np.maximum(x0, X_MIN)
+    A0, B0, G0 = prob.state_bounds(x0)
+    A0, B0, G0 = np.maximum(A0, X_MIN), B0 / n, G0 / n**2  # the NLP's units (exact_nlp.hull_solver)
+    lbx = np.concatenate([np.full(n + 3 + S, X_MIN), np.zeros(2 * S)])
+    ubx = np.concatenate([np.full(n + 3, np.inf), prob.a_upper / prob.alpha_ref, np.full(2 * S, np.inf)])
+    p = prob.hull_params() if len(prob.axes) else np.zeros(5 * S)
     t0 = time.perf_counter()
-    sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=prob.hull_params(), lbx=lbx, ubx=ubx,
-                 lbg=-np.inf, ubg=0.0)
+    sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
     stats.solve_s += time.perf_counter() - t0
     stats.lp_solves += 1
     stats.iterations += int(solver.stats().get("iter_count", 0))
     x = np.asarray(sol["x"]).ravel()[:n + 3]
-    ok = solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x[1:-1] > 0)
+    ok = solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0)
     if not ok:
         stats.fallbacks.append({"line": prob.path.subs[0].seg.line,
                                 "reason": f"IPOPT: {solver.stats().get('return_status')}; used the scaled guess"})
         x = x0
-    x = np.clip(x, 0.0, None)
-    x[0] = x[-1] = 0.0
-    return prob.certify(x * prob.alpha_ref)
+    return prob.certify(np.maximum(x, X_MIN) * prob.alpha_ref)
 
 
 def _grid_params(prob: _Problem) -> np.ndarray:
     n, r = prob.n, prob.alpha_ref
-    wk = np.arange(1, n) / n
+    wk = grid_points(n)
     _, s1, s2, s3 = prob.path.derivatives(wk)
     feed = np.array([min(prob.path.feed_of_range(w, w) , math.inf) for w in wk])
     pf = np.where(np.isfinite(feed), np.sum(s1**2, axis=1) * r / np.where(np.isfinite(feed), feed, 1.0) ** 2, 0.0)
@@ -158,42 +197,46 @@ def _grid_params(prob: _Problem) -> np.ndarray:
 
 def _solve_grid(prob: _Problem, stats: PlanStats) -> np.ndarray:
     n = prob.n
-    solver, nx, ng = grid_solver(n)
+    solver, _, _ = grid_solver(n)
     lbg, ubg = grid_bounds(n)
     x0 = prob.guess() * 1e-2
-    lbx = np.r_[0.0, np.full(n + 1, X_MIN), 0.0]
-    ubx = np.r_[0.0, np.full(n + 1, np.inf), 0.0]
+    lbx, ubx = np.full(n + 3, X_MIN), np.full(n + 3, np.inf)
     t0 = time.perf_counter()
     sol = solver(x0=x0, p=_grid_params(prob), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats.solve_s += time.perf_counter() - t0
     stats.lp_solves += 1
     x = np.asarray(sol["x"]).ravel()
-    if not (solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x[1:-1] > 0)):
+    stats.iterations += int(solver.stats().get("iter_count", 0))
+    if not (solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0)):
         stats.fallbacks.append({"line": prob.path.subs[0].seg.line,
                                 "reason": f"IPOPT (grid): {solver.stats().get('return_status')}"})
         return prob.certify(prob.guess() * prob.alpha_ref)
-    x = np.clip(x, 0.0, None)
-    return x * prob.alpha_ref  # not certified: that is the point of the baseline
+    return np.maximum(x, X_MIN) * prob.alpha_ref  # not certified: that is the point of the baseline
 
 
 def plan_exact(program: Program, config: MachineConfig, *, method: str = "hull",
-               n_spans: int | None = None) -> PlanResult:
+               n_spans: int | None = None, stop_every_block: bool = False) -> PlanResult:
     """Plan the programmed path exactly; every piece starts and ends at rest.
 
     ``method``: "hull" (guaranteed limits, the product) or "grid" (the STOTG baseline).
-    ``n_spans``: knot spans N of alpha per smooth piece (default from length and turning).
+    ``n_spans``: knot spans N of alpha per smooth piece (default: ``config.planner.exact_spans``,
+    else from length and turning). ``stop_every_block``: every programmed block is its own
+    rest-to-rest piece (the exact-stop baseline, ``compile --mode stop``).
     """
     if method not in ("hull", "grid"):
         raise ConfigError(f"exact method must be 'hull' or 'grid', got {method!r}")
     if n_spans is not None and not (MIN_SPANS <= int(n_spans) <= MAX_SPANS):
         raise ConfigError(f"n_spans = {n_spans} is out of range: expected {MIN_SPANS} <= N <= {MAX_SPANS}")
+    if n_spans is None:
+        n_spans = config.planner.exact_spans
     t_start = time.perf_counter()
-    chains = smooth_chains(program)
+    chains = smooth_chains(program, stop_every_block)
     if not chains:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(program.file))
     limits = config.limits.arrays()
     stats = ExactStats(pieces=len(chains))
-    out = []
+    first = chains[0].subs[0]
+    out = _leading_dwells(program, first.seg.at(np.array([first.u0]))[0])
     for chain in chains:
         out.extend(_plan_chain(chain, limits, method, n_spans, stats, program.file))
     stats.windows = len(chains)
@@ -201,12 +244,22 @@ def plan_exact(program: Program, config: MachineConfig, *, method: str = "hull",
     return PlanResult(Trajectory(out), stats)
 
 
+def ramp_width(length: float, n: int, v: float, a: float, j: float) -> float:
+    """Width e of each end ramp of g (in w): about the distance of a full jerk-limited start
+    (rest to v), at least EASE_SPANS spans, at most half the piece."""
+    d = v * (v / a + a / j) / 2.0 if v * j >= a * a else v * math.sqrt(v / j)
+    return float(np.clip(d / length if length > 0 else 0.5, EASE_SPANS / n, 0.5))
+
+
 def _plan_chain(chain: Chain, limits, method, n_spans, stats, file) -> list:
-    v, a, _ = limits
+    v, a, j = limits
     probe = SmoothPath(chain, Ease(0.25))
     n = int(n_spans) if n_spans is not None else default_spans(probe, float(v.min()), float(a.min()))
-    path = SmoothPath(chain, Ease(min(0.5, EASE_SPANS / n)))
-    prob = _Problem(path, n, limits)
+    path = SmoothPath(chain, Ease(ramp_width(probe.length, n, float(v.min()), float(a.min()), float(j.min()))))
+    # Lines and arcs need fewer constraint intervals than splines: SUB_PLAIN = 4 keeps straight
+    # lines within 8 % of the analytic optimum (m = 2: 9.6 %, m = 5: 7.6 %).
+    curved = any(isinstance(s.seg, Spline) for s in chain.subs)
+    prob = _Problem(path, n, limits, None if curved else SUB_PLAIN)
     if not np.all(np.isfinite(prob.P)):
         line = chain.subs[0].seg.line
         raise InfeasibleError(f"the path derivatives are unbounded at line {line}", SourceSpot(file, line))

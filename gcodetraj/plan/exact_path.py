@@ -6,12 +6,13 @@ Anything less (a corner, a line meeting an arc, a C1 knot of a quadratic NURBS, 
 stop) ends the piece: with finite jerk the machine must stop there.
 
 Rest at the ends (METHOD.md erratum 7). The planner works in w in [0, 1] with u = g(w), where
-g is the identity up to scale except in ramps of width ``e`` at both ends, g'(w) = c (1 - (1 -
-w/e)^3) on [0, e] and mirrored on [1 - e, 1], c = 1 / (1 - e/2). Then g'(0) = g'(1) = 0, g is
-C3 and g'' and g''' are bounded. The composite path s~(w) = s(g(w)) has s~'(0) = 0, so with
-alpha(0) = 0 and alpha'(0) > 0 the motion starts at v = a = 0 (a = s~'' alpha + s~' beta)
-while alpha grows linearly in w, which keeps T = int dw / sqrt(alpha) finite. Near the start
-w ~ t^2 and u ~ t^4: a jerk-limited start with finite jerk; the end is the mirror image.
+g is the identity up to scale except in ramps of width ``e`` at both ends (class Ease), with
+g'(0) = g''(0) = 0 and g'''(0) > 0, mirrored at w = 1; g is C3. The composite path
+s~(w) = s(g(w)) then has s~'(0) = s~''(0) = 0, so whatever alpha(0) > 0 the motion starts at
+v = s~' sqrt(alpha) = 0 and a = s~'' alpha + s~' beta = 0, with the finite jerk
+alpha^1.5 s~'''(0): near the start w ~ t and u ~ t^3, the jerk-limited start of an S-curve
+(an alpha that vanished there would give u ~ t^4 and waste time). alpha stays positive, so
+T = int dw / sqrt(alpha) is a regular integral. The end is the mirror image.
 """
 
 from __future__ import annotations
@@ -46,21 +47,27 @@ class Chain:
 
 
 class Ease:
-    """u = g(w): identity up to scale, with cubic-derivative ramps of width e at both ends."""
+    """u = g(w): identity up to scale, with quartic-derivative ramps of width e at both ends.
+
+    On [0, e], with y = w / e: g'(w) = c q(y), q = 6 y^2 - 8 y^3 + 3 y^4 (q(0) = q'(0) = 0,
+    q(1) = 1, q'(1) = q''(1) = 0), mirrored on [1 - e, 1]; c = 1 / (1 - 0.8 e). So g is C3,
+    g ~ w^3 at the ends with g''(0) = 0 and g'''(0) = 12 c / e^2.
+    """
 
     def __init__(self, e: float):
         if not 0.0 < e <= 0.5:
             raise ValueError(f"ramp width {e} outside (0, 0.5]")
         self.e = e
-        self.c = 1.0 / (1.0 - 0.5 * e)
+        self.c = 1.0 / (1.0 - 0.8 * e)
 
     def _left(self, w):
         """g, g', g'', g''' for w in [0, e] (also valid as the start of the mirror)."""
         e, c = self.e, self.c
-        y = 1.0 - np.minimum(w, e) / e
+        y = np.minimum(w, e) / e
         mid = np.maximum(w - e, 0.0)
-        g = c * (np.minimum(w, e) + e / 4.0 * (y**4 - 1.0)) + c * mid
-        return g, c * (1.0 - y**3), 3.0 * c / e * y**2, -6.0 * c / e**2 * y
+        g = c * e * y**3 * (2.0 - 2.0 * y + 0.6 * y**2) + c * mid
+        q = y**2 * (6.0 - 8.0 * y + 3.0 * y**2)
+        return g, c * q, 12.0 * c / e * y * (1.0 - y) ** 2, 12.0 * c / e**2 * (1.0 - y) * (1.0 - 3.0 * y)
 
     def derivs(self, w) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         w = np.asarray(w, dtype=float)
@@ -80,8 +87,11 @@ class Ease:
         return 0.5 * (lo + hi)
 
     def bounds(self, w0: float, w1: float) -> np.ndarray:
-        """max |g'|, |g''|, |g'''| over [w0, w1]: each is monotone between 0, e, 1 - e, 1."""
-        pts = [w0, w1] + [b for b in (self.e, 1.0 - self.e) if w0 < b < w1]
+        """max |g'|, |g''|, |g'''| over [w0, w1]. Each is monotone between the points 0, e/3,
+        2e/3, e and their mirrors, so the maxima sit at the ends or at those points inside."""
+        e = self.e
+        marks = (e / 3.0, 2.0 * e / 3.0, e, 1.0 - e, 1.0 - 2.0 * e / 3.0, 1.0 - e / 3.0)
+        pts = [w0, w1] + [b for b in marks if w0 < b < w1]
         _, g1, g2, g3 = self.derivs(np.array(pts))
         return np.array([np.abs(g1).max(), np.abs(g2).max(), np.abs(g3).max()]) * (1 + _MARGIN)
 
@@ -205,8 +215,9 @@ def _subs_of(seg: Segment) -> list[Sub]:
     return [Sub(seg, a, b) for a, b in zip(cuts, cuts[1:]) if b > a]
 
 
-def smooth_chains(program: Program) -> list[Chain]:
-    """The program's motion as smooth chains in order; each starts and ends at rest."""
+def smooth_chains(program: Program, stop_every_block: bool = False) -> list[Chain]:
+    """The program's motion as smooth chains in order; each starts and ends at rest.
+    ``stop_every_block``: no chain goes past the end of a programmed block (exact stop)."""
     chains: list[Chain] = []
     open_chain = False
     for item in program.items:
@@ -220,7 +231,7 @@ def smooth_chains(program: Program) -> list[Chain]:
                     chains.append(Chain([sub], stop_line=item.line))
                     open_chain = True
                 chains[-1].stop_line = item.line
-            if item.control.mode is PathMode.EXACT_STOP:
+            if stop_every_block or item.control.mode is PathMode.EXACT_STOP:
                 open_chain = False
         elif isinstance(item, (Dwell, Stop)) and chains:
             open_chain = False

@@ -1,7 +1,7 @@
 """Exact mode: from alpha(w) to a trajectory piece in time, evaluated exactly at any t.
 
-t(w) = int_0^w dw / sqrt(alpha). In the first and last spans alpha ~ w (resp. 1 - w), so the
-integral is taken in z with w = z^2 / h (resp. 1 - (1 - z)^2 / h) where the integrand is smooth;
+t(w) = int_0^w dw / sqrt(alpha), alpha > 0 (exact_path.py). In the first and last spans the
+integral is taken in z with w = z^2 / h (resp. 1 - (1 - z)^2 / h), smooth also if alpha ~ w;
 every span is cut into cells with Gauss-Legendre on each, so t is accurate to rounding. At a
 sample time the cell is found in the cumulative table and z by safeguarded Newton (dt/dz is
 known exactly). Then with w' = sqrt(alpha), w'' = beta, w''' = gamma sqrt(alpha) the chain rule
@@ -95,14 +95,15 @@ class PathPiece:
         for _ in range(NEWTON):
             f = t0 + self._integral(base, z) - t
             lo, hi = np.where(f < 0, z, lo), np.where(f < 0, hi, z)
-            step = z - f / self._rate(z)
+            with np.errstate(divide="ignore", invalid="ignore"):  # dt/dz = 0 at the very ends
+                step = z - f / self._rate(z)
             bad = ~((step >= lo) & (step <= hi))
             new = np.where(bad, 0.5 * (lo + hi), step)
             z = new
             if np.all(np.abs(f) <= 1e-15 * max(self.duration, 1.0)):
                 break
         z[t <= 0.0] = 0.0
-        z[t >= self.duration] = 1.0
+        z[t >= self.duration * (1.0 - 1e-14)] = 1.0  # the end, up to the rounding of piece offsets
         return z
 
     # --- evaluation ------------------------------------------------------------------
