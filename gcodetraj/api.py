@@ -10,6 +10,7 @@ Nothing is returned, and nothing is written, unless the dense check passed.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable
@@ -80,6 +81,19 @@ def _report(program, config, plan, table, check, wall) -> dict:
     }
 
 
+def _check_table_size(traj, planner, path: str) -> None:
+    rows = math.ceil(traj.duration / planner.period) + 1
+    if rows <= planner.max_rows:
+        return
+    line, seconds = max(_block_durations(traj).items(), key=lambda kv: kv[1])
+    raise GcodetrajError(
+        f"the table would have {rows:,} rows ({traj.duration:,.1f} s of motion at a {planner.period:g} s "
+        f"period), more than [planner] max_rows = {planner.max_rows:,}; line {line} alone takes "
+        f"{seconds:,.1f} s. Raise max_rows in the machine file if this machine has the memory "
+        "(about 0.45 kB a row), lengthen the period, or split the program",
+        SourceSpot(path, int(line)))
+
+
 MODES = ("coupled", "exact", "stop", "grid")
 
 
@@ -114,6 +128,7 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
     plan = _plan(program, config, mode, progress)
+    _check_table_size(plan.trajectory, config.planner, path)
     table = sample(plan.trajectory, config.planner.period, os.path.basename(path))
     check = verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
     if not check.ok:
