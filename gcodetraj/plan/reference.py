@@ -75,7 +75,8 @@ def corner_speed(d0, d1, radius: float, len0: float, len1: float, a: float, j: f
     if theta > math.pi - 1e-6:
         return 0.0
     half = 0.5 * theta
-    blend = CORNER_MARGIN * radius / (1.0 / math.cos(half) - 1.0)
+    sag = 2.0 * math.sin(0.5 * half) ** 2 / math.cos(half)  # 1/cos - 1 without cancellation to 0
+    blend = CORNER_MARGIN * radius / sag
     blend = min(blend, 0.5 * min(len0, len1) / math.tan(half))
     return min(math.sqrt(a * blend), (j * blend * blend) ** (1.0 / 3.0))
 
