@@ -50,6 +50,13 @@ def test_looser_tolerance_is_faster(compiled, name):
     assert compiled[name, 0.2][1]["motion_time_s"] < compiled[name, 0.001][1]["motion_time_s"]
 
 
+def test_motion_time_guard(compiled):
+    """Regression guard, not a timing test: measured 6.58 s (pocket) and 3.96 s (tut) at 0.2 mm,
+    7.16 s and 4.45 s before piece 1's duration was tightened."""
+    assert compiled["pocket", 0.2][1]["motion_time_s"] < 6.8
+    assert compiled["tut", 0.2][1]["motion_time_s"] < 4.15
+
+
 def test_table_contract(compiled):
     table, report = compiled["pocket", 0.2]
     text = table.read_text().splitlines()
@@ -195,3 +202,15 @@ def test_rapid_hop_near_later_strokes_is_in_order(tmp_path):
     res = run("compile", prog, "-o", out, "--tol", "0.01", *LIMITS)
     assert res.exit_code == 0, res.output
     assert run("verify", prog, out, "--tol", "0.01", *LIMITS).exit_code == 0
+
+
+def test_minutes_long_pieces_keep_their_joins(tmp_path):
+    """An arc at F1 (LinuxCNC's good-arc tests): pieces of minutes. The join rows were scaled by
+    the limits, so the solver's 1e-7 tolerance on them was an acceleration error that moved the
+    next piece's start points by a·T² ~ mm, past the feed cap: the compile failed."""
+    prog = tmp_path / "slow.ngc"
+    prog.write_text("G21 G90 G17\nG0 X0 Y0 Z0\nF1\nG2 X2.8252 Y11.5421 I25 J0\nM2\n")
+    out = tmp_path / "slow.npz"
+    result = run("compile", prog, "-o", out, "--period", "0.01", "-q")
+    assert result.exit_code == 0, result.output
+    assert out.exists()

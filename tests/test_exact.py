@@ -199,8 +199,6 @@ def test_s_curve_time_cases():
 # neither (four jerk phases); a long acceleration-limited move
 LINES = {"v-and-a": (100, 80, 500, 10000), "v-not-a": (100, 80, 2000, 5000), "a-not-v": (5, 80, 500, 10000),
          "jerk-only": (0.5, 80, 500, 10000), "a-limited": (300, 300, 200, 100000)}
-# coupled mode (gcodetraj/plan/coupled.py) measured 1.10, 1.19 and 1.24 of the optimum on these
-COUPLED_SLOW = {"v-and-a", "jerk-only", "a-limited"}
 
 
 def _line_ratio(tmp_path, case, mode):
@@ -218,8 +216,7 @@ def test_exact_mode_on_a_line_is_near_the_analytic_optimum(tmp_path, case):
     assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.xfail(
-    c in COUPLED_SLOW, strict=True, reason="coupled mode is more than 10 % above the optimum here")) for c in sorted(LINES)])
+@pytest.mark.parametrize("case", sorted(LINES))
 def test_coupled_mode_on_a_line_is_near_the_analytic_optimum(tmp_path, case):
     ratio = _line_ratio(tmp_path, case, "coupled")
     assert 1.0 - 1e-9 <= ratio <= 1.10, ratio

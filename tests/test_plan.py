@@ -93,6 +93,36 @@ def test_fallback_when_every_solve_fails(monkeypatch):
     assert len(res.stats.fallbacks) == len(build_pieces(Program("z.nc", segs[0].start, segs), PlannerOptions()))
 
 
+def test_tightening_shortens_and_keeps_limits(monkeypatch):
+    """Shortening piece 1 after the first feasible rung beats the rung, within every limit."""
+    segs = polyline(ZIGZAG)
+    prog = Program("z.nc", segs[0].start, segs)
+    config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
+    tight, _ = check(prog, segs, 0.2, config)
+    monkeypatch.setattr(coupled._Tightener, "__call__", lambda self, sol, attempt: sol)
+    plain = plan_coupled(prog, config)
+    assert tight.trajectory.duration < 0.97 * plain.trajectory.duration
+    assert tight.stats.lp_solves > plain.stats.lp_solves
+
+
+def test_tightener_keeps_only_what_the_lp_accepted():
+    base = [PlannedPiece(np.zeros((6, 3)), 1.0), PlannedPiece(np.zeros((6, 3)), 2.0)]
+    asked = []
+
+    def attempt(t):  # feasible while piece 1 keeps at least 1.5 s
+        asked.append(t.copy())
+        return [PlannedPiece(np.zeros((6, 3)), float(x)) for x in t] if t[1] >= 1.5 else None
+
+    tighten = coupled._Tightener()
+    out = tighten(base, attempt)
+    assert 1.5 <= out[1].duration < 2.0 and out[0].duration == 1.0
+    assert len(asked) <= coupled.TIGHTEN_TRIES and all(t[0] == 1.0 for t in asked)
+    assert tighten(base, lambda t: None) is base  # nothing feasible: the rung's own plan
+    asked.clear()
+    tighten(base, lambda t: asked.append(t) or None)  # after a failed window, one probe only
+    assert len(asked) == 1
+
+
 def test_exact_check_rejects_violations():
     lim = _Limits(MachineConfig())
     piece = Piece(np.zeros(3), np.array([10.0, 0, 0]), 0.1, np.inf, False, [(0.0, 1)])

@@ -4,8 +4,9 @@ Each window covers the stopping distance ahead (or ends at a programmed stop) an
 rest, so the plan it leaves behind is always a safe continuation. A window's durations are
 searched between an optimistic guess (the jerk-limited reference profile) and a known-feasible
 plan (the previous window's tail plus a rest-to-rest move along the new chord); the first
-feasible QP is taken. Only its first piece is committed. If no QP succeeds, the safe plan
-itself is used: the compile never fails for lack of a solution.
+feasible LP is taken, then the duration of its second piece (the one this window fixes) is
+shortened while the LP stays feasible. Only its first piece is committed. If no LP succeeds,
+the safe plan itself is used: the compile never fails for lack of a solution.
 """
 
 from __future__ import annotations
@@ -30,7 +31,15 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 LADDER = (0.0, 0.35, 0.7, 0.9)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
 EXACT_SLACK = 1e-9  # relative slack of the exact post-solve check (float rounding only)
-MIN_CONTROL = 6  # fewest control points a piece gets: enough to start and stop at rest
+# After a feasible rung, piece 1's duration is scaled down: first guess, step, floor, LP budget.
+# The reference sits 5-20 % above what the LP allows where corners or short moves slow it.
+TIGHTEN_START, TIGHTEN_STEP, TIGHTEN_FLOOR, TIGHTEN_TRIES = 0.9, 0.05, 0.5, 3
+# Fewest control points a piece gets. With 6, a short chord between two C2 joins has no point
+# of its own (3 follow the previous piece, 3 the next), which pins its timing at tight tolerances.
+MIN_CONTROL = 7
+# A piece planned alone (stop to stop): bisection steps on its duration, and its most control
+# points (12 spans cannot shape a long acceleration-limited move: 24 % slow on a 300 mm line).
+ALONE_STEPS, ALONE_CONTROL = 10, 40
 
 
 @dataclass
@@ -150,9 +159,11 @@ class _Horizon:
         self.lim = _Limits(config)
         self.caps = [self.lim.caps(p) for p in pieces]
         # Control points grow with the length over which the jerk can reshape the motion.
-        scale = float(np.min(self.lim.v) * np.min(self.lim.a) / np.min(self.lim.j))
-        most = config.planner.control_points
-        self.ns = [int(np.clip(MIN_CONTROL + round(2 * p.length / scale), MIN_CONTROL, most)) for p in pieces]
+        self.scale = float(np.min(self.lim.v) * np.min(self.lim.a) / np.min(self.lim.j))
+        self.ns = [self.points(p, config.planner.control_points) for p in pieces]
+
+    def points(self, p: Piece, most: int) -> int:
+        return int(np.clip(MIN_CONTROL + round(2 * p.length / self.scale), MIN_CONTROL, most))
 
     def window_end(self, k: int, at_least: int) -> int:
         """Index after the window's last piece: covers the stopping distance, ends at a stop."""
@@ -168,6 +179,10 @@ class _Horizon:
                 break
         return end
 
+    def capped(self, k: int, end: int) -> bool:
+        """Whether the window was cut at max_window short of the stopping distance."""
+        return end - k >= self.max_window and not self.pieces[end - 1].stop_after and end < len(self.pieces)
+
     def reference_durations(self, win: list[Piece], ks: range, v_start: float) -> np.ndarray:
         caps = [self.caps[k] for k in ks]
         junction = []
@@ -180,6 +195,63 @@ class _Horizon:
         junction.append(0.0)
         return reference.durations([p.length for p in win], [c[0] for c in caps],
                                    [c[1] for c in caps], [c[2] for c in caps], junction, v_start)
+
+
+class _Tightener:
+    """Shorten piece 1, the one this window fixes for good, as far as the LP allows.
+
+    Neighbouring windows reach similar scales, so the search starts from the last one reached:
+    a feasible guess is pushed one step further, an infeasible one backs off halfway to 1.
+    After a window where nothing was feasible one probe only is spent: such stretches (CAM runs
+    of tiny moves) rarely tighten, and full probes added a third more LP solves there.
+    """
+
+    def __init__(self):
+        self.guess = TIGHTEN_START
+        self.failed = False
+
+    def __call__(self, sol: list[PlannedPiece], attempt) -> list[PlannedPiece]:
+        durations = np.array([s.duration for s in sol])
+
+        def scaled(s):
+            t = durations.copy()
+            t[1] *= s
+            return attempt(t)
+
+        s = self.guess
+        found = scaled(s)
+        tries = 1
+        budget = 1 if self.failed else TIGHTEN_TRIES  # after a failed window, one probe only
+        while found is None and tries < budget:
+            s = 0.5 * (1.0 + s)
+            found = scaled(s)
+            tries += 1
+        self.failed = found is None
+        if found is None:
+            self.guess = min(0.5 * (1.0 + s), TIGHTEN_START)
+            return sol
+        while tries < TIGHTEN_TRIES and s - TIGHTEN_STEP >= TIGHTEN_FLOOR:
+            more = scaled(s - TIGHTEN_STEP)
+            tries += 1
+            if more is None:
+                break
+            found, s = more, s - TIGHTEN_STEP
+        self.guess = max(s - TIGHTEN_STEP, TIGHTEN_FLOOR)
+        return found
+
+
+def _shortest_alone(sol: list[PlannedPiece], t_low: float, attempt) -> list[PlannedPiece]:
+    """Bisect the duration of a window's only piece between the reference (the jerk-limited
+    optimum along the chord, a lower bound) and the feasible one: one tiny LP a step."""
+    lo, best = t_low, sol
+    for _ in range(ALONE_STEPS):
+        mid = 0.5 * (lo + best[0].duration)
+        found = attempt(np.array([mid]))
+        if found is None:
+            lo = mid
+        else:
+            best = found
+    return best
 
 
 def plan_coupled(program: Program, config: MachineConfig,
@@ -196,12 +268,15 @@ def plan_coupled(program: Program, config: MachineConfig,
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
     out: list[TrajectoryPiece] = _leading_dwells(program, state.p)
     tail: list[PlannedPiece] = []
+    tighten = _Tightener()
     k = 0
     while k < len(pieces):
         end = hz.window_end(k, len(tail))
         ks = range(k, end)
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
+        if end - k == 1 and not tail:  # a move from stop to stop: room for a full S-curve profile
+            ns = (max(ns[0], hz.points(win[0], ALONE_CONTROL)),)
         safe = tail + [rest_to_rest(p, m, hz.lim) for p, m in zip(win[len(tail):], ns[len(tail):])]
         t_safe = np.array([s.duration for s in safe])
         t_ref = np.minimum(hz.reference_durations(win, ks, float(np.linalg.norm(state.v))), t_safe)
@@ -211,11 +286,20 @@ def plan_coupled(program: Program, config: MachineConfig,
         chosen = None
         lp = window_lp(ns, tuple(hz.lim.feed_limits(p) for p in win))
         stats.windows += 1
-        for lam in LADDER:
+
+        def attempt(durations):
             stats.lp_solves += 1
-            sol = lp.solve(win, (1 - lam) * t_ref + lam * t_safe, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops)
-            if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)):
-                chosen = sol
+            sol = lp.solve(win, durations, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops)
+            return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
+
+        for lam in LADDER:
+            chosen = attempt((1 - lam) * t_ref + lam * t_safe)
+            if chosen is not None:
+                if len(win) == 1:  # a move between stops: its own duration is all there is
+                    chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
+                # a capped window's speed is bound by its own stopping distance: nothing to gain
+                elif not hz.capped(k, end):
+                    chosen = tighten(chosen, attempt)
                 break
         if chosen is None:
             chosen = safe

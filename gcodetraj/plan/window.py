@@ -225,9 +225,12 @@ class WindowLP:
             else:  # join: equal velocity and acceleration, scaled by the limits
                 e1, e2, _ = operators(self.ns[k + 1])
                 t0, t1 = T[k], T[k + 1]
-                vrow = np.concatenate([d1[-1] / t0, -e1[0] / t1])
-                arow = np.concatenate([d2[-1] / t0 ** 2, -e2[0] / t1 ** 2])
-                vals.append(np.concatenate([vrow / vmax[ax] for ax in range(3)] + [arow / amax[ax] for ax in range(3)]))
+                # In control-point units (mm): the solver's tolerance then moves the next
+                # piece's start points by ~1e-7 mm, however long the pieces (F1 takes minutes).
+                tau = min(t0, t1)
+                vrow = np.concatenate([d1[-1] / t0, -e1[0] / t1]) * tau
+                arow = np.concatenate([d2[-1] / t0 ** 2, -e2[0] / t1 ** 2]) * tau ** 2
+                vals.append(np.concatenate([vrow] * 3 + [arow] * 3))
                 lo.append(np.zeros(6))
                 hi.append(np.zeros(6))
         a_nz = np.bincount(self.a_inv, weights=np.concatenate(vals), minlength=self.a_nnz)
