@@ -11,7 +11,9 @@ message; the others go on. Output naming (``plan_jobs``):
 - one PROGRAM: ``-o FILE`` and ``--report FILE`` are files (``-o -``: standard output); if
   one names an existing directory, the file goes into it as STEM.EXT / STEM.json;
 - several PROGRAMs: ``-o DIR`` and ``--report DIR`` are directories (made if missing) that
-  get STEM.EXT and STEM.json per program; without ``-o`` each table goes beside its program.
+  get STEM.EXT and STEM.json per program; where two programs share a file name, every program
+  keeps its path below the folder they all share (a/part.EXT, b/part.EXT); without ``-o`` each
+  table goes beside its program.
   Two programs that would write the same file are a usage error before anything runs.
 """
 
@@ -58,8 +60,13 @@ def _abs(path: str) -> str:
 def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z"), mode="coupled") -> list[Job]:
     """One Job per program with its table and report paths (rule in the module notes)."""
     ext = EXTENSIONS[fmt]
-    stem = lambda p: os.path.splitext(os.path.basename(p))[0]  # noqa: E731
     several = len(programs) > 1
+    names = [os.path.basename(p) for p in programs]
+    if len(set(names)) < len(names):  # a library with subfolders: a/part.nc, b/part.nc
+        base = os.path.commonpath([os.path.dirname(_abs(p)) for p in programs])
+        names = [os.path.relpath(_abs(p), base) for p in programs]
+    stems = {p: os.path.splitext(n)[0] for p, n in zip(programs, names)}
+    stem = stems.__getitem__
     if several and output == "-":
         raise BatchUsageError("-o - (standard output) takes one program; give -o DIR for several")
     for flag, path in (("-o", output), ("--report", report)):

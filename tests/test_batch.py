@@ -138,3 +138,18 @@ def test_dask_cluster_matches_local_run(local_runs, tmp_path):
     assert outputs(tmp_path / "t") == outputs(t1)
     for name in sorted(outputs(r1)):
         assert report_without_wall(tmp_path / "r" / name) == report_without_wall(r1 / name)
+
+
+def test_equal_names_in_different_folders_keep_their_folders(tmp_path):
+    """A library with subfolders: a/part.ngc and b/part.ngc go to OUT/a/part.csv and OUT/b/part.csv."""
+    text = Path(PROGRAMS[0]).read_text()
+    for sub in ("a", "b"):
+        (tmp_path / "lib" / sub).mkdir(parents=True)
+        (tmp_path / "lib" / sub / "part.ngc").write_text(text)
+    res = run("compile", tmp_path / "lib" / "a" / "part.ngc", tmp_path / "lib" / "b" / "part.ngc",
+              "-o", tmp_path / "out", "--report", tmp_path / "rep", "-q")
+    assert res.exit_code == 0, res.output
+    for sub in ("a", "b"):
+        assert (tmp_path / "out" / sub / "part.csv").is_file()
+        assert (tmp_path / "rep" / sub / "part.json").is_file()
+    assert (tmp_path / "out" / "a" / "part.csv").read_bytes() == (tmp_path / "out" / "b" / "part.csv").read_bytes()
