@@ -180,7 +180,8 @@ def _columns(ctx, param, value):
 @click.option("-o", "output", help="Output table, or directory with several programs (see above).")
 @with_limits
 @click.option("--period", type=float, help="Servo period, s (default 0.001).")
-@click.option("--format", "fmt", type=click.Choice(["csv", "npz", "halstreamer"]), default="csv", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["csv", "npz", "halstreamer"]),
+              help="Table format (default: npz if -o ends in .npz, else csv).")
 @click.option("--columns", callback=_columns, help="halstreamer columns, comma-separated: x,y,z,vx,vy,vz (default x,y,z).")
 @click.option("--report", "report_path", type=click.Path(), help="Write a JSON report here (a directory with several programs).")
 @click.option("--jobs", "-j", "workers", type=click.IntRange(min=1), default=1, show_default=True,
@@ -200,6 +201,8 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
     from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
     from gcodetraj.progress import progress_bar, wanted
 
+    if fmt is None:  # -o part.npz means an NPZ table, as verify reads it
+        fmt = "npz" if output and output.lower().endswith(".npz") else "csv"
     if columns is not None and fmt != "halstreamer":
         raise click.UsageError("--columns goes with --format halstreamer")
     if scheduler and output == "-":

@@ -214,3 +214,16 @@ def test_minutes_long_pieces_keep_their_joins(tmp_path):
     result = run("compile", prog, "-o", out, "--period", "0.01", "-q")
     assert result.exit_code == 0, result.output
     assert out.exists()
+
+
+def test_npz_output_name_picks_the_npz_format(tmp_path):
+    """-o part.npz without --format wrote CSV text into part.npz, which verify then could not read."""
+    from gcodetraj.emit.table_npz import read_npz
+
+    out = tmp_path / "tut.npz"
+    assert run("compile", SAMPLES / "tut.ngc", "-o", out, "--tol", "0.2", "-q").exit_code == 0
+    assert len(read_npz(out)) > 1000
+    assert run("verify", SAMPLES / "tut.ngc", out).exit_code == 0
+    csv = tmp_path / "tut.table"
+    assert run("compile", SAMPLES / "tut.ngc", "-o", csv, "--tol", "0.2", "-q").exit_code == 0
+    assert csv.read_text().startswith("# format: gcodetraj-setpoints-1")
