@@ -6,8 +6,8 @@ product) against the grid method (STOTG, limits only at the grid points).
 star (ch. 4.5.2): one G5.2 cubic NURBS, v 80, a 500, j 10000, N = 30.
 butterfly (ch. 4.5.3): Fay's curve as one G5.2 order-6 B-spline with 101 control points,
 v 80, a 1000, j 20000, N = 50 and 150.
-Motion and solve times, plan wall time (solver already built), the dense worst ratios of the
-sampled table to the limits and the verify verdict; the thesis's figures beside. The thesis's
+Motion and solve times, plan wall and CPU time (solver already built), the dense worst ratios
+of the sampled table to the limits and the verify verdict; the thesis's figures beside. The thesis's
 geometry is not published: compare trends and ratios (hull vs grid), not absolute times.
 """
 
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -49,12 +50,14 @@ def run(name: str) -> None:
     seg = program.segments[0]
     print(f"{name}: one G5.2 block, order {seg.degree + 1}, {len(seg.control_points)} control points, "
           f"{seg.length:.1f} mm; v {v}, a {a}, j {j}")
-    print(f"{'N':>4} {'method':<6} {'motion s':>9} {'solve s':>8} {'plan s':>7} {'iter':>5} {'v':>6} {'a':>6} "
+    print(f"{'N':>4} {'method':<6} {'motion s':>9} {'solve s':>8} {'plan s':>7} {'cpu s':>6} {'iter':>5} {'v':>6} {'a':>6} "
           f"{'j':>6}  verify   thesis (motion / compute)")
     for n, thesis in cases:
         for method in ("hull", "grid"):
             plan_exact(program, config, method=method, n_spans=n)  # build the solver once
+            cpu = time.process_time()
             plan = plan_exact(program, config, method=method, n_spans=n)
+            cpu = time.process_time() - cpu
             table = sample(plan.trajectory, config.planner.period)
             check = verify_table(table, program, verification_limits(config), lambda s: 1e-6)
             lv, la, lj = config.limits.arrays()
@@ -62,7 +65,7 @@ def run(name: str) -> None:
                       np.abs(table.j).max(axis=0).max() / lj.min()]
             tm, tc = thesis[method]
             print(f"{n:4d} {method:<6} {plan.trajectory.duration:9.3f} {plan.stats.solve_s:8.3f} "
-                  f"{plan.stats.wall_s:7.3f} {plan.stats.iterations:5d} {ratios[0]:6.3f} {ratios[1]:6.3f} "
+                  f"{plan.stats.wall_s:7.3f} {cpu:6.3f} {plan.stats.iterations:5d} {ratios[0]:6.3f} {ratios[1]:6.3f} "
                   f"{ratios[2]:6.3f}  {'OK  ' if check.ok else 'FAIL'}   {tm:.2f} s / {tc:.2f} s")
 
 

@@ -18,11 +18,26 @@ from gcodetraj.emit.sample import sample
 from gcodetraj.emit.table_csv import read_csv
 from gcodetraj.errors import ConfigError
 from gcodetraj.gcode.load import load_program
+from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import PathControl
+from gcodetraj.geometry.line import Line
 from gcodetraj.geometry.spline import Spline
 from gcodetraj.plan import exact as exact_mod
-from gcodetraj.plan.exact import ExactStats, _Problem, _solve_hull, plan_exact
-from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, Sub, smooth_chains
+from gcodetraj.plan.exact import (
+    SUB_PLAIN,
+    ExactStats,
+    _Problem,
+    _solve_hull,
+    plan_exact,
+)
+from gcodetraj.plan.exact_path import (
+    Chain,
+    Ease,
+    SmoothPath,
+    Sub,
+    segment_bounds,
+    smooth_chains,
+)
 from gcodetraj.plan.exact_time import PathPiece
 from gcodetraj.spline.bspline import clamped_knots
 from gcodetraj.verify import verify_table
@@ -167,6 +182,54 @@ def test_tampered_gamma_bound_is_caught(monkeypatch):
     assert tampered > 1.05
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_vectorised_arc_bounds_equal_the_arcs_own_and_hold_densely(seed):
+    """segment_bounds (the setup's vectorised closed form) against Arc.derivative_bounds range
+    by range and against dense maxima, on circles, spirals and helices in every plane."""
+    rng = np.random.default_rng(seed)
+    plane = str(rng.choice(["G17", "G18", "G19"]))
+    start, center = rng.uniform(-20, 20, 3), rng.uniform(-20, 20, 3)
+    end = center + (start - center) * rng.choice([1.0, rng.uniform(0.3, 2.0)]) + rng.uniform(-5, 5, 3) * rng.integers(0, 2)
+    arc = Arc(start, end, center, plane, float(rng.uniform(-9.0, 9.0)), 1, 1e6, PathControl())
+    u0 = np.sort(rng.uniform(0.0, 1.0, (40, 2)), axis=1)
+    u0[:5, 1] = u0[:5, 0]  # single points too
+    got = segment_bounds(arc, u0[:, 0], u0[:, 1])
+    own = np.stack([arc.derivative_bounds(a, b) for a, b in u0])
+    scale = own.max(axis=(0, 2))[None, :, None]  # each order's amplitude: both carry 1e-12 of it
+    assert np.all(np.abs(got - own) <= 1e-14 * (own + scale))
+    for (a, b), bound in zip(u0, got):
+        u = np.linspace(a, b, 200)
+        dense = np.stack([np.abs(arc.at(u, k)).max(axis=0) for k in (1, 2, 3)])
+        assert np.all(dense <= bound)
+
+
+def test_line_bounds_do_not_depend_on_the_range():
+    line = Line(np.array([1.0, 2.0, 3.0]), np.array([4.0, -2.0, 5.0]), 1, 1e6, PathControl())
+    got = segment_bounds(line, np.array([0.0, 0.3]), np.array([0.1, 0.3]))
+    assert got.tolist() == [line.derivative_bounds(0.0, 0.1).tolist(), line.derivative_bounds(0.3, 0.3).tolist()]
+
+
+# a rounded rectangle's half: equal sides along +X, +Y and -X, equal corners in two quadrants
+LOOP = "G21 G17 G90\nG0 X0 Y0\nF3000\nG1 X10 Y0\nG3 X12 Y2 I0 J2\nG1 X12 Y12\nG3 X10 Y14 I-2 J0\nG1 X0 Y14\nM2\n"
+
+
+def test_a_reused_solution_equals_a_fresh_one(tmp_path):
+    """Equal pieces (up to rounding and the order of the axes) are solved once; each reused alpha
+    is what a solve of that piece alone gives, certified on its own bounds."""
+    program = _program(tmp_path, LOOP)
+    plan = plan_exact(program, CONFIG)
+    assert (plan.stats.lp_solves, plan.stats.reused) == (2, 3)
+    for piece in plan.trajectory.pieces:
+        prob = _Problem(piece.path, piece.n_spans, LIMITS, SUB_PLAIN)
+        fresh = _solve_hull(prob, ExactStats())
+        np.testing.assert_allclose(piece.alpha, fresh, rtol=1e-12)
+        assert max(prob.ratios(piece.alpha)) <= 1.0
+    assert _check(program, plan)[1].ok
+    other = _program(tmp_path, LOOP.replace("G1 X0 Y14", "G1 X0.5 Y14"))  # 9.5 mm: a new shape
+    assert plan_exact(other, CONFIG).stats.lp_solves == 3
+
+
 # --- straight lines against the analytic jerk-limited rest-to-rest time --------------------
 
 
@@ -213,7 +276,8 @@ def _line_ratio(tmp_path, case, mode):
 @pytest.mark.parametrize("case", sorted(LINES))
 def test_exact_mode_on_a_line_is_near_the_analytic_optimum(tmp_path, case):
     ratio = _line_ratio(tmp_path, case, "exact")
-    assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
+    # where v is reached the end ramps of RAMP_STARTS start distances give about 1.3 %
+    assert 1.0 - 1e-9 <= ratio <= (1.02 if case.startswith("v-") else 1.10), ratio
 
 
 @pytest.mark.parametrize("case", sorted(LINES))
@@ -233,6 +297,23 @@ def test_exact_mode_on_a_diagonal_line(tmp_path):
     result = compile_program(str(f), load_machine(None, {"limits": lim}), mode="exact")
     ratio = result.report["motion_time_s"] / s_curve_time(L, v, a, j)
     assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
+
+
+@pytest.mark.parametrize("move, spans, within", [
+    ("G1 X40 F3000", 16, 1.03),  # held at F = 50 mm/s < v: few spans
+    ("G1 X5 F600", 16, 1.04),
+    ("G1 X0.5 F600", 32, 1.08),  # too short to reach F
+    ("G2 X10 Y0 I5 J0 F600", 32, 1.03),  # held, but 180 degrees of turning keep the spans
+])
+def test_pieces_held_at_the_feed_take_fewer_spans(tmp_path, move, spans, within):
+    program = _program(tmp_path, f"G21 G17 G90\nG0 X0 Y0\n{move}\nM2\n")
+    plan = plan_exact(program, CONFIG)
+    piece = plan.trajectory.pieces[-1]
+    feed = float(move.split("F")[1]) / 60.0
+    assert piece.n_spans == spans
+    ratio = piece.duration / s_curve_time(piece.path.length, feed, 500.0, 10000.0)
+    assert 1.0 - 1e-9 <= ratio <= within, ratio
+    assert _check(program, plan)[1].ok
 
 
 # --- baselines and options -------------------------------------------------------------

@@ -11,8 +11,10 @@ limits. After every solve the rigorous bounds are re-evaluated in numpy and, if
 the solver left any ratio above 1, alpha is scaled down (v ~ sqrt(lambda), a ~ lambda,
 j ~ lambda^1.5), so the guarantee never rests on the solver's tolerance. If IPOPT fails the
 (scaled) initial guess is used: every positive alpha can be scaled into the limits, so a
-piece never fails. ``method="grid"`` is the STOTG baseline (limits only at the knots), kept
-for comparison; its tables are expected to break limits between grid points.
+piece never fails. Pieces whose problems are equal up to rounding (a pocket's corners and
+sides) are solved once per program (shape_key). ``method="grid"`` is the STOTG baseline
+(limits only at the knots), kept for comparison; its tables are expected to break limits
+between grid points.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 
 from gcodetraj.config import EXACT_SPANS_RANGE, MachineConfig
 from gcodetraj.errors import ConfigError, GcodetrajError, InfeasibleError, SourceSpot
+from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Program
 from gcodetraj.geometry.spline import Spline
 from gcodetraj.plan.coupled import PlanResult, PlanStats, _leading_dwells
@@ -43,17 +46,21 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 
 @dataclass
 class ExactStats(PlanStats):
-    """PlanStats plus the solver's own share: ``solve_s`` (IPOPT wall time), ``iterations``."""
+    """PlanStats plus the solver's own share: ``solve_s`` (IPOPT wall time), ``iterations``, and
+    ``reused``, the pieces that took the solution of an equal earlier piece (no solve)."""
 
     solve_s: float = 0.0
     iterations: int = 0
+    reused: int = 0
 
 
 MIN_SPANS, MAX_SPANS = EXACT_SPANS_RANGE
 EASE_SPANS = 2.0  # least width of each end ramp of g, in spans (see ramp_width)
+RAMP_STARTS = 2.0  # end ramps of line and arc pieces, in full-start distances (see _plan_chain)
 SUB_TOTAL = 160  # about this many constraint sub-intervals per piece (m per span, SUB_MIN..SUB_MAX)
 SUB_MIN, SUB_MAX = 2, 8
 SUB_PLAIN = 4  # sub-intervals per span on pieces of lines and arcs only
+FEED_SPANS = 16  # least spans of a piece held at its feed (see default_spans)
 SAFETY = 1.0 - 1e-9  # the guarantee keeps this much below the limits
 
 
@@ -63,13 +70,34 @@ def sub_per_span(n: int) -> int:
     return int(np.clip(round(SUB_TOTAL / n), SUB_MIN, SUB_MAX))
 
 
-def default_spans(path: SmoothPath, v: float, a: float) -> int:
+def start_distance(v: float, a: float, j: float) -> float:
+    """Distance of a full jerk-limited start from rest to v."""
+    return v * (v / a + a / j) / 2.0 if v * j >= a * a else v * math.sqrt(v / j)
+
+
+def feed_held(chain: Chain, length: float, v: float, a: float, j: float) -> bool:
+    """Whether a piece of lines and arcs runs at its feed F between its end ramps: F below v and
+    below every arc's curvature caps sqrt(a r) and (j r^2)^(1/3), and the piece long enough
+    for two full starts to F."""
+    feed = min(s.seg.feed for s in chain.subs)
+    cap = v
+    for s in chain.subs:
+        if isinstance(s.seg, Arc):
+            r = min(s.seg.r0, s.seg.r0 + s.seg.dr)
+            cap = min(cap, math.sqrt(a * r), (j * r * r) ** (1.0 / 3.0))
+    return feed < cap and length >= 2.0 * RAMP_STARTS * start_distance(feed, a, j)
+
+
+def default_spans(path: SmoothPath, v: float, a: float, held: bool = False) -> int:
     """More spans for longer pieces (per v^2/a, the distance of a full speed change) and for
     more turning (one per 15 degrees); at least 32, which keeps a straight line within a few
-    per cent of the analytic jerk-limited time."""
-    scale = v * v / a
-    n = 8 + path.length / scale + path.turning() / (math.pi / 12)
-    return int(np.clip(16 * math.ceil(n / 16), 32, 128))  # multiples of 16: few solvers to build
+    per cent of the analytic jerk-limited time. A piece ``held`` at its feed (feed_held) has
+    alpha flat but near the ends: no spans for length, at least FEED_SPANS (lines at the feed
+    1.0-1.3 % slower than with 32, arcspiral.ngc's arcs 1.2 %, for half the solve time).
+    Turning still counts: the feed bound of a sub-interval loosens with the angle it spans."""
+    n = 8 + (0.0 if held else path.length / (v * v / a)) + path.turning() / (math.pi / 12)
+    least = FEED_SPANS if held else 32
+    return int(np.clip(16 * math.ceil(n / 16), least, 128))  # multiples of 16: few solvers to build
 
 
 class _Problem:
@@ -87,8 +115,9 @@ class _Problem:
         self.path, self.n, self.m = path, n, m
         self.v, self.a, self.j = limits
         h = 1.0 / (n * m)
-        self.P = np.stack([path.bounds(k * h, (k + 1) * h) for k in range(n * m)])  # (S, 3 orders, 3 axes)
-        self.feed = np.array([path.feed_of_range(k * h, (k + 1) * h) for k in range(n * m)])
+        edges = np.arange(n * m + 1) * h
+        self.P = path.bounds(edges[:-1], edges[1:])  # (S, 3 orders, 3 axes)
+        self.feed = path.feeds(edges[:-1], edges[1:])
         # the axes that move; one with bounds at rounding level only (a plane's normal) is left
         # to certify, which checks every axis
         size = self.P.max(axis=(0, 2), keepdims=True)
@@ -159,7 +188,40 @@ class _Problem:
         return alpha * min(worst) * SAFETY
 
 
-def _solve_hull(prob: _Problem, stats: PlanStats) -> np.ndarray:
+def _rounded(x: np.ndarray) -> np.ndarray:
+    """x to about 10 significant digits: pieces equal up to rounding get equal keys."""
+    mant, ex = np.frexp(x)
+    return np.ldexp(np.round(mant, 10), ex)
+
+
+def shape_key(prob: _Problem, p: np.ndarray) -> tuple:
+    """The hull NLP's data up to rounding and the order of the axes (the NLP is symmetric in
+    them). Equal keys mean the same problem, so a cached x is that problem's solution."""
+    na, S = max(len(prob.axes), 1), prob.n * prob.m
+    blocks = _rounded(p).reshape(5, na, S)
+    axes = sorted(blocks[:, a].tobytes() for a in range(na))
+    return (prob.n, prob.m, *axes, _rounded(prob.a_upper / prob.alpha_ref).tobytes())
+
+
+def _solve_hull(prob: _Problem, stats: PlanStats, solved: dict | None = None) -> np.ndarray:
+    """The certified alpha of prob. ``solved`` maps shape_key to (x, failure) of earlier solves:
+    a repeated piece (a pocket's equal corners and sides) reuses x and is certified on its own."""
+    p = prob.hull_params() if len(prob.axes) else np.zeros(5 * prob.n * prob.m)
+    key = shape_key(prob, p) if solved is not None else None
+    if key is not None and key in solved:
+        x, failure = solved[key]
+        stats.reused += 1
+    else:
+        x, failure = _ipopt_hull(prob, p, stats)
+        if key is not None:
+            solved[key] = (x, failure)
+    if failure:
+        stats.fallbacks.append({"line": prob.path.subs[0].seg.line, "reason": failure})
+    return prob.certify(np.maximum(x, X_MIN) * prob.alpha_ref)
+
+
+def _ipopt_hull(prob: _Problem, p: np.ndarray, stats: PlanStats) -> tuple[np.ndarray, str]:
+    """(x, failure): the hull NLP's alpha / alpha_ref, or the scaled guess and why."""
     n, S = prob.n, prob.n * prob.m
     solver, _, _ = hull_solver(n, prob.m, max(len(prob.axes), 1))
     x0 = prob.certify(prob.guess() * prob.alpha_ref) / prob.alpha_ref  # a feasible start
@@ -168,26 +230,22 @@ def _solve_hull(prob: _Problem, stats: PlanStats) -> np.ndarray:
     A0, B0, G0 = np.maximum(A0, X_MIN), B0 / n, G0 / n**2  # the NLP's units (exact_nlp.hull_solver)
     lbx = np.concatenate([np.full(n + 3 + S, X_MIN), np.zeros(2 * S)])
     ubx = np.concatenate([np.full(n + 3, np.inf), prob.a_upper / prob.alpha_ref, np.full(2 * S, np.inf)])
-    p = prob.hull_params() if len(prob.axes) else np.zeros(5 * S)
     t0 = time.perf_counter()
     sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
     stats.solve_s += time.perf_counter() - t0
     stats.lp_solves += 1
     stats.iterations += int(solver.stats().get("iter_count", 0))
     x = np.asarray(sol["x"]).ravel()[:n + 3]
-    ok = solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0)
-    if not ok:
-        stats.fallbacks.append({"line": prob.path.subs[0].seg.line,
-                                "reason": f"IPOPT: {solver.stats().get('return_status')}; used the scaled guess"})
-        x = x0
-    return prob.certify(np.maximum(x, X_MIN) * prob.alpha_ref)
+    if solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0):
+        return x, ""
+    return x0, f"IPOPT: {solver.stats().get('return_status')}; used the scaled guess"
 
 
 def _grid_params(prob: _Problem) -> np.ndarray:
     n, r = prob.n, prob.alpha_ref
     wk = grid_points(n)
     _, s1, s2, s3 = prob.path.derivatives(wk)
-    feed = np.array([min(prob.path.feed_of_range(w, w) , math.inf) for w in wk])
+    feed = prob.path.feeds(wk, wk)
     pf = np.where(np.isfinite(feed), np.sum(s1**2, axis=1) * r / np.where(np.isfinite(feed), feed, 1.0) ** 2, 0.0)
     q = r**1.5 / prob.j
     rows = np.hstack([s1**2 * r / prob.v**2, pf[:, None], s2 * r / prob.a, s1 * r / prob.a,
@@ -237,33 +295,41 @@ def plan_exact(program: Program, config: MachineConfig, *, method: str = "hull",
     stats = ExactStats(pieces=len(chains))
     first = chains[0].subs[0]
     out = _leading_dwells(program, first.seg.at(np.array([first.u0]))[0])
+    solved: dict = {}  # shape_key -> (x, failure), for this program only
     for chain in chains:
-        out.extend(_plan_chain(chain, limits, method, n_spans, stats, program.file))
+        out.extend(_plan_chain(chain, limits, method, n_spans, stats, program.file, solved))
     stats.windows = len(chains)
     stats.wall_s = time.perf_counter() - t_start
     return PlanResult(Trajectory(out), stats)
 
 
-def ramp_width(length: float, n: int, v: float, a: float, j: float) -> float:
-    """Width e of each end ramp of g (in w): about the distance of a full jerk-limited start
+def ramp_width(length: float, n: int, v: float, a: float, j: float, starts: float = 1.0) -> float:
+    """Width e of each end ramp of g (in w): ``starts`` distances of a full jerk-limited start
     (rest to v), at least EASE_SPANS spans, at most half the piece."""
-    d = v * (v / a + a / j) / 2.0 if v * j >= a * a else v * math.sqrt(v / j)
-    return float(np.clip(d / length if length > 0 else 0.5, EASE_SPANS / n, 0.5))
+    d = start_distance(v, a, j)
+    return float(np.clip(starts * d / length if length > 0 else 0.5, EASE_SPANS / n, 0.5))
 
 
-def _plan_chain(chain: Chain, limits, method, n_spans, stats, file) -> list:
+def _plan_chain(chain: Chain, limits, method, n_spans, stats, file, solved: dict) -> list:
     v, a, j = limits
     probe = SmoothPath(chain, Ease(0.25))
-    n = int(n_spans) if n_spans is not None else default_spans(probe, float(v.min()), float(a.min()))
-    path = SmoothPath(chain, Ease(ramp_width(probe.length, n, float(v.min()), float(a.min()), float(j.min()))))
+    curved = any(isinstance(s.seg, Spline) for s in chain.subs)
+    held = not curved and feed_held(chain, probe.length, float(v.min()), float(a.min()), float(j.min()))
+    n = int(n_spans) if n_spans is not None else default_spans(probe, float(v.min()), float(a.min()), held)
+    # Lines and arcs: ramps of RAMP_STARTS start distances (to the feed where it is below v)
+    # leave alpha room to shape the start (lines where v is reached 1.3 % above the analytic
+    # time, not 4-7 %; pocket 1.1 % faster). On splines, where curvature mostly sets the
+    # speed, wider ramps lose (star +1 %): one start distance to v.
+    speed = float(v.min()) if curved else min(float(v.min()), min(s.seg.feed for s in chain.subs))
+    e = ramp_width(probe.length, n, speed, float(a.min()), float(j.min()), 1.0 if curved else RAMP_STARTS)
+    path = SmoothPath(chain, Ease(e))
     # Lines and arcs need fewer constraint intervals than splines: SUB_PLAIN = 4 keeps straight
     # lines within 8 % of the analytic optimum (m = 2: 9.6 %, m = 5: 7.6 %).
-    curved = any(isinstance(s.seg, Spline) for s in chain.subs)
     prob = _Problem(path, n, limits, None if curved else SUB_PLAIN)
     if not np.all(np.isfinite(prob.P)):
         line = chain.subs[0].seg.line
         raise InfeasibleError(f"the path derivatives are unbounded at line {line}", SourceSpot(file, line))
-    alpha = _solve_hull(prob, stats) if method == "hull" else _solve_grid(prob, stats)
+    alpha = _solve_hull(prob, stats, solved) if method == "hull" else _solve_grid(prob, stats)
     piece = PathPiece(path, alpha)
     pieces = [piece]
     if chain.dwell_after > 0:

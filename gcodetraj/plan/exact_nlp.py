@@ -67,9 +67,10 @@ def _objective(x, n_spans):
 
 # The start is feasible and close (exact._Problem.guess, certified): a small initial barrier
 # and bound push keep IPOPT near it instead of pushing into the interior first (several times
-# fewer iterations). tol: certify guarantees the limits, the optimality gap is < 1e-4 of T.
+# fewer iterations). tol: certify guarantees the limits; 1e-5 takes a fifth fewer iterations
+# than 1e-6 and leaves T at most 0.1 % above (tut, pocket, star, butterfly: 0.02-0.07 %).
 _OPTS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 600,
-         "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4,
+         "ipopt.tol": 1e-5, "ipopt.acceptable_tol": 1e-4,
          "ipopt.mu_init": 1e-4, "ipopt.bound_push": 1e-6, "ipopt.bound_frac": 1e-6,
          "ipopt.bound_relax_factor": 0.0}  # sqrt(A) needs A > 0 at every iterate
 

@@ -22,7 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcodetraj.geometry.arc import (
+    _BOUND_MARGIN,
+    PLANE_AXES,
+    Arc,
+    _derivative_coefficients,
+)
 from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
+from gcodetraj.geometry.line import Line
 from gcodetraj.geometry.spline import Spline
 
 JOIN_TOL = 1e-9  # relative mismatch of s', s'' (after rescaling) still treated as continuous
@@ -86,14 +93,18 @@ class Ease:
             lo, hi = np.where(low, mid, lo), np.where(low, hi, mid)
         return 0.5 * (lo + hi)
 
-    def bounds(self, w0: float, w1: float) -> np.ndarray:
-        """max |g'|, |g''|, |g'''| over [w0, w1]. Each is monotone between the points 0, e/3,
-        2e/3, e and their mirrors, so the maxima sit at the ends or at those points inside."""
+    def bounds(self, w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
+        """max |g'|, |g''|, |g'''| over each [w0_k, w1_k]; shape (K, 3). Each is monotone
+        between the points 0, e/3, 2e/3, e and their mirrors, so the maxima sit at the ends or
+        at those points inside."""
         e = self.e
-        marks = (e / 3.0, 2.0 * e / 3.0, e, 1.0 - e, 1.0 - 2.0 * e / 3.0, 1.0 - e / 3.0)
-        pts = [w0, w1] + [b for b in marks if w0 < b < w1]
-        _, g1, g2, g3 = self.derivs(np.array(pts))
-        return np.array([np.abs(g1).max(), np.abs(g2).max(), np.abs(g3).max()]) * (1 + _MARGIN)
+        marks = np.array([e / 3.0, 2.0 * e / 3.0, e, 1.0 - e, 1.0 - 2.0 * e / 3.0, 1.0 - e / 3.0])
+        out = np.maximum(*(np.abs(np.stack(self.derivs(w)[1:], axis=1)) for w in (w0, w1)))
+        at_marks = np.abs(np.stack(self.derivs(marks)[1:], axis=1))
+        inside = (w0[:, None] < marks) & (marks < w1[:, None])  # (K, 6)
+        for i in range(len(marks)):
+            out[inside[:, i]] = np.maximum(out[inside[:, i]], at_marks[i])
+        return out * (1 + _MARGIN)
 
 
 class SmoothPath:
@@ -135,33 +146,38 @@ class SmoothPath:
         s0, s1, s2, s3 = self._u_derivs(u)
         return [s0, s1 * g1, s2 * g1**2 + s1 * g2, s3 * g1**3 + 3.0 * s2 * g1 * g2 + s1 * g3]
 
-    def bounds(self, w0: float, w1: float) -> np.ndarray:
-        """True per-axis upper bounds of |s~'|, |s~''|, |s~'''| on [w0, w1]; shape (3, 3)."""
-        u0, u1 = (float(x) for x in self.ease.derivs(np.array([w0, w1]))[0])
-        u0, u1 = max(0.0, min(u0, 1.0)), max(0.0, min(u1, 1.0))
-        if w0 <= 0.0:
-            u0 = 0.0
-        if w1 >= 1.0:
-            u1 = 1.0
-        d = np.zeros((3, 3))
-        for i, s in enumerate(self.subs):
-            a, b = max(u0, self.breaks[i]), min(u1, self.breaks[i + 1])
-            if b < a or (b == a and not (a == u0 == u1)):
-                continue
-            la, lb = sorted((s.u0 + (a - self.breaks[i]) * self.m[i], s.u0 + (b - self.breaks[i]) * self.m[i]))
-            la, lb = max(la, min(s.u0, s.u1)), min(lb, max(s.u0, s.u1))
-            db = s.seg.derivative_bounds(la, max(la, lb))
-            d = np.maximum(d, db * np.array([[self.m[i]], [self.m[i] ** 2], [self.m[i] ** 3]]))
-        G1, G2, G3 = self.ease.bounds(w0, w1)
-        return np.vstack([d[0] * G1, d[1] * G1**2 + d[0] * G2,
-                          d[2] * G1**3 + 3.0 * d[1] * G1 * G2 + d[0] * G3]) * (1 + _MARGIN)
+    def _u_of(self, w: np.ndarray) -> np.ndarray:
+        u = np.clip(self.ease.derivs(w)[0], 0.0, 1.0)
+        u[w <= 0.0], u[w >= 1.0] = 0.0, 1.0
+        return u
 
-    def feed_of_range(self, w0: float, w1: float) -> float:
-        """Lowest programmed feed among the segments this w range touches (inf for rapids)."""
-        u0, u1 = (float(x) for x in self.ease.derivs(np.array([w0, w1]))[0])
-        feeds = [s.seg.feed for i, s in enumerate(self.subs)
-                 if self.breaks[i] <= u1 and self.breaks[i + 1] >= u0]
-        return float(min(feeds)) if feeds else math.inf
+    def bounds(self, w0, w1) -> np.ndarray:
+        """True per-axis upper bounds of |s~'|, |s~''|, |s~'''| on each [w0_k, w1_k]; shape
+        (K, 3 orders, 3 axes)."""
+        w0, w1 = np.atleast_1d(np.asarray(w0, dtype=float)), np.atleast_1d(np.asarray(w1, dtype=float))
+        u0, u1 = self._u_of(w0), self._u_of(w1)
+        d = np.zeros((len(w0), 3, 3))
+        for i, s in enumerate(self.subs):
+            a, b = np.maximum(u0, self.breaks[i]), np.minimum(u1, self.breaks[i + 1])
+            rows = np.nonzero((b > a) | ((b == a) & (a == u0) & (u0 == u1)))[0]
+            if len(rows) == 0:
+                continue
+            ends = s.u0 + (np.stack([a[rows], b[rows]]) - self.breaks[i]) * self.m[i]
+            la = np.maximum(ends.min(axis=0), min(s.u0, s.u1))
+            lb = np.maximum(la, np.minimum(ends.max(axis=0), max(s.u0, s.u1)))
+            scale = np.array([[self.m[i]], [self.m[i] ** 2], [self.m[i] ** 3]])
+            d[rows] = np.maximum(d[rows], segment_bounds(s.seg, la, lb) * scale)
+        G1, G2, G3 = (x[:, None] for x in self.ease.bounds(w0, w1).T)
+        d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
+        return np.stack([d0 * G1, d1 * G1**2 + d0 * G2,
+                         d2 * G1**3 + 3.0 * d1 * G1 * G2 + d0 * G3], axis=1) * (1 + _MARGIN)
+
+    def feeds(self, w0, w1) -> np.ndarray:
+        """Lowest programmed feed among the segments each [w0_k, w1_k] touches (inf for rapids)."""
+        u0, u1 = (self.ease.derivs(np.atleast_1d(np.asarray(w, dtype=float)))[0] for w in (w0, w1))
+        touch = (self.breaks[:-1] <= u1[:, None]) & (self.breaks[1:] >= u0[:, None])  # (K, subs)
+        feed = np.array([s.seg.feed for s in self.subs], dtype=float)
+        return np.where(touch, feed, np.inf).min(axis=1)
 
     def turning(self) -> float:
         """Total tangent turning (rad), sampled: used only to choose the span count."""
@@ -170,6 +186,37 @@ class SmoothPath:
         n = np.linalg.norm(s1, axis=1, keepdims=True)
         t = s1 / np.where(n > 0, n, 1.0)
         return float(np.arccos(np.clip(np.einsum("ij,ij->i", t[1:], t[:-1]), -1, 1)).sum())
+
+
+def segment_bounds(seg: Segment, u0: np.ndarray, u1: np.ndarray) -> np.ndarray:
+    """seg.derivative_bounds on each [u0_k, u1_k], shape (K, 3, 3): a line's do not depend on
+    the range, an arc's closed form is vectorised here (the per-call cost dominated the setup
+    of a piece); splines are taken range by range."""
+    if isinstance(seg, Line):
+        return np.repeat(seg.derivative_bounds(0.0, 1.0)[None], len(u0), axis=0)
+    if not isinstance(seg, Arc):
+        return np.stack([seg.derivative_bounds(a, b) for a, b in zip(u0, u1)])
+    ia, ib, n = PLANE_AXES[seg.plane]
+    t_lo, t_hi = seg.t0 + seg.sweep * u0, seg.t0 + seg.sweep * u1
+    out = np.zeros((len(u0), 3, 3))
+    for k in (1, 2, 3):  # as Arc.derivative_bounds: both ends of r's range, harmonic maxima in t
+        for r in (seg.r0 + seg.dr * u0, seg.r0 + seg.dr * u1):
+            a, b = (np.broadcast_to(c, r.shape) for c in _derivative_coefficients(k, r, seg.dr, seg.sweep))
+            amp = np.hypot(a, b) * _BOUND_MARGIN
+            out[:, k - 1, ia] = np.maximum(out[:, k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi) + amp)
+            out[:, k - 1, ib] = np.maximum(out[:, k - 1, ib], _harmonic_max(b, a, t_lo, t_hi) + amp)
+    out[:, 0, n] = abs(seg.h)
+    return out * (1.0 + _BOUND_MARGIN)
+
+
+def _harmonic_max(p: np.ndarray, q: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+    """max |p cos t + q sin t| for t between t0 and t1, elementwise (exact): the amplitude if a
+    peak psi + k pi lies inside, else the larger end."""
+    amp = np.hypot(p, q)
+    lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
+    psi = np.arctan2(q, p)
+    peak = (hi - lo >= math.pi) | (psi + np.ceil((lo - psi) / math.pi) * math.pi <= hi)
+    return np.where(peak, amp, amp * np.maximum(np.abs(np.cos(lo - psi)), np.abs(np.cos(hi - psi))))
 
 
 def _speed(s: Sub, u: float) -> float:
