@@ -3,9 +3,9 @@
     python -m bench.bench_compile            # all studies (from the repository root)
     python -m bench.bench_compile --quick    # samples at 0.2 mm only
 
-Prints, for each sample and tolerance, the motion time, the compile wall time, the worst
-limit ratio and the max contour error over the tolerance (must be <= 1), with the command line
-that reproduces it. Baselines measured in the same run: exact stop at every block (the motion
+Prints, for each sample and tolerance, the motion time, the compile wall and CPU time (CPU
+time is the steadier figure on a shared machine), the worst limit ratio and the max contour
+error over the tolerance (must be <= 1), with the command line that reproduces it. Baselines measured in the same run: exact stop at every block (the motion
 time a naive planner gets) and, for wall time, the front end alone on the same program.
 Throughput is measured on a 5000-move CAM-style program of tiny G1 moves (written here,
 deterministic) at 0.01 mm.
@@ -57,15 +57,15 @@ def study(path: Path, tol: float) -> dict:
     t0 = time.perf_counter()
     program = load_program(str(path))
     front = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = compile_program(str(path), config)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     r = result.report
     worst = max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))
     return {
         "program": path.name, "tol": tol, "blocks": len(program.segments),
         "motion_s": r["motion_time_s"], "exact_stop_s": exact_stop_time(program, config),
-        "wall_s": wall, "front_s": front, "worst_ratio": worst,
+        "wall_s": wall, "cpu_s": cpu, "front_s": front, "worst_ratio": worst,
         "dev_over_tol": r["max_contour_error_ratio"],
         "fallbacks": len(r["solver"]["fallbacks"]), "windows": r["solver"]["windows"],
     }
@@ -75,7 +75,8 @@ def show(row: dict, cmd: str) -> None:
     print(f"{row['program']:<14} tol {row['tol']:<6g} blocks {row['blocks']:>5}  motion {row['motion_s']:7.3f} s "
           f"(exact-stop {row['exact_stop_s']:7.3f} s, ratio {row['motion_s'] / row['exact_stop_s']:.3f})  "
           f"wall {row['wall_s']:7.2f} s ({row['blocks'] / row['wall_s']:7.1f} blocks/s, "
-          f"front end {row['front_s'] / row['wall_s']:.3f} of it)  worst limit {row['worst_ratio']:.4f}  "
+          f"front end {row['front_s'] / row['wall_s']:.3f} of it; cpu {row['cpu_s']:.2f} s, "
+          f"{row['blocks'] / row['cpu_s']:.1f} blocks/cpu-s)  worst limit {row['worst_ratio']:.4f}  "
           f"dev/tol {row['dev_over_tol']:.3f}  windows {row['windows']} fallbacks {row['fallbacks']}")
     print(f"    $ {cmd}")
 

@@ -189,3 +189,57 @@ def test_arc_chord_region_lies_within_tolerance(radius, tol):
         assert toward.max() > p.bulge_room
         assert not _exact_ok(PlannedPiece(outside.ctrl, 1e3), p, lim)
         assert _exact_ok(PlannedPiece(inside.ctrl, 1e3), p, lim)
+
+
+def _line_marks_by_basis(pp, p):
+    """The reference: B-spline basis evaluations on a grid, then bisection."""
+    from gcodetraj.spline.bspline import basis_matrix, clamped_knots
+
+    knots = clamped_knots(3, len(pp.ctrl))
+
+    def along(tau):
+        return (basis_matrix(knots, 3, tau) @ pp.ctrl - p.a) @ p.direction
+
+    grid = np.linspace(0.0, 1.0, 257)
+    on_grid = along(grid)
+    dist = np.array([m[0] for m in p.marks[1:]])
+    first = np.argmax(on_grid[None, :] >= dist[:, None], axis=1)
+    hi = np.where(on_grid[first] >= dist, grid[first], 1.0)
+    lo = grid[np.maximum(first - 1, 0)]
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        past = along(mid) >= dist
+        hi, lo = np.where(past, mid, hi), np.where(past, lo, mid)
+    return np.maximum.accumulate(hi)
+
+
+@pytest.mark.parametrize("n", [7, 8, 12, 23, 40])
+def test_line_marks_match_basis_bisection(n):
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        length = rng.uniform(0.1, 20.0)
+        a = rng.normal(size=3)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        lam = np.sort(rng.uniform(-0.02, 1.02, n))  # along the chord, a little beyond its ends
+        ctrl = a + np.outer(lam * length, d) + rng.normal(scale=0.01, size=(n, 3))
+        marks = [(0.0, 1)] + [(float(s), k + 2) for k, s in enumerate(np.sort(rng.uniform(0, length, 30)))]
+        piece = Piece(a, a + length * d, 0.1, np.inf, False, marks)
+        pp = PlannedPiece(ctrl, 1.0)
+        got = coupled._line_marks(pp, piece)
+        assert got[0] == (0.0, 1) and [m[1] for m in got] == [m[1] for m in marks]
+        assert np.allclose([m[0] for m in got[1:]], _line_marks_by_basis(pp, piece), rtol=0, atol=1e-12)
+
+
+def test_feed_rows_left_out_are_checked(monkeypatch):
+    """With every piece's feed rows left out, the exact check still holds the feed: solutions
+    that exceed it are solved again with the rows."""
+    segs = polyline([[0, 0, 0], [30, 0, 0], [30, 20, 0]], feed=20.0)
+    prog = Program("f.nc", segs[0].start, segs)
+    plain = plan_coupled(prog, MachineConfig())
+    monkeypatch.setattr(coupled, "FEED_IDLE", 1e9)
+    res, tab = check(prog, segs, 0.2, MachineConfig())
+    assert np.linalg.norm(tab.v, axis=1).max() <= 20.0 * (1 + 1e-9)
+    assert np.linalg.norm(tab.v, axis=1).max() > 19.0
+    assert res.stats.lp_solves > plain.stats.lp_solves  # solved again with the rows
+    assert res.trajectory.duration == pytest.approx(plain.trajectory.duration, rel=1e-6)

@@ -15,6 +15,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -23,8 +24,15 @@ from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Dwell, Program, Segment
 from gcodetraj.plan import reference
 from gcodetraj.plan.pieces import Piece, build_pieces
-from gcodetraj.plan.window import PlannedPiece, State, operators, start_points, window_lp
-from gcodetraj.spline.bspline import basis_matrix, clamped_knots
+from gcodetraj.plan.window import (
+    Geometry,
+    PlannedPiece,
+    State,
+    operators,
+    start_points,
+    window_lp,
+)
+from gcodetraj.spline.bspline import clamped_knots, nonzero_basis
 from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 
 # Interpolation steps from the optimistic durations (0) towards the safe ones (1).
@@ -40,6 +48,10 @@ MIN_CONTROL = 7
 # A piece planned alone (stop to stop): bisection steps on its duration, and its most control
 # points (12 spans cannot shape a long acceleration-limited move: 24 % slow on a 300 mm line).
 ALONE_STEPS, ALONE_CONTROL = 10, 40
+# Feed rows are most of a window LP's rows. Where even the shortest duration a window may try
+# keeps a piece's mean speed below this share of F, its LP leaves them out; the exact check then
+# holds the feed, and only a solution that fails it is solved again with the feed rows.
+FEED_IDLE = 0.5
 
 
 @dataclass
@@ -114,18 +126,38 @@ def _end_state(pp: PlannedPiece) -> State:
     return State(pp.ctrl[-1].copy(), d1[-1] @ pp.ctrl / T, d2[-1] @ pp.ctrl / (T * T))
 
 
+@cache
+def _span_polynomials(n: int) -> np.ndarray:
+    """(spans, 4, 4): power coefficients in the span's local t in [0, 1] of the 4 basis
+    functions active there, for a clamped cubic with n control points (uniform spans)."""
+    spans = n - 3
+    t = np.array([0.125, 0.375, 0.625, 0.875])  # inside the span: no knot ambiguity
+    _, values = nonzero_basis(clamped_knots(3, n), 3, ((np.arange(spans)[:, None] + t) / spans).reshape(-1))
+    vander = np.vander(t, 4, increasing=True)
+    return np.linalg.solve(vander, values.reshape(spans, 4, 4))  # [span, power, basis]
+
+
 def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
     """When the planned curve passes each merged move's start (projected on the chord).
 
     The first crossing is bracketed on a grid, then bisected to 1e-12 in tau, so a row is
-    labelled with the move it is next to: within the tolerance of that move.
+    labelled with the move it is next to: within the tolerance of that move. The along-chord
+    coordinate is evaluated span by span in power form (a basis evaluation per step cost
+    10-15 % of the planning time on CAM programs).
     """
     if len(p.marks) == 1:
         return ((0.0, p.marks[0][1]),)
-    knots = clamped_knots(3, len(pp.ctrl))
+    n = len(pp.ctrl)
+    spans = n - 3
+    c = (pp.ctrl - p.a) @ p.direction
+    window = np.lib.stride_tricks.sliding_window_view(c, 4)  # (spans, 4): each span's points
+    coef = np.einsum("skb,sb->sk", _span_polynomials(n), window)
 
     def along(tau):
-        return (basis_matrix(knots, 3, tau) @ pp.ctrl - p.a) @ p.direction
+        s = np.minimum((tau * spans).astype(int), spans - 1)
+        t = tau * spans - s
+        k = coef[s]
+        return ((k[:, 3] * t + k[:, 2]) * t + k[:, 1]) * t + k[:, 0]
 
     grid = np.linspace(0.0, 1.0, 257)
     on_grid = along(grid)
@@ -284,12 +316,28 @@ def plan_coupled(program: Program, config: MachineConfig,
             t_ref[0] = t_safe[0]
         stops = [False] * len(win)
         chosen = None
-        lp = window_lp(ns, tuple(hz.lim.feed_limits(p) for p in win))
+        feeds = tuple(hz.lim.feed_limits(p) for p in win)
+        lp = window_lp(ns, feeds)
+        fastest = t_ref.copy()
+        fastest[1:2] *= TIGHTEN_FLOOR  # the tightener shortens piece 1 down to this
+        busy = tuple(f and p.length > FEED_IDLE * p.feed * t for f, p, t in zip(feeds, win, fastest))
+        relaxed = window_lp(ns, busy) if busy != feeds else None
+        geo = Geometry(win)
         stats.windows += 1
 
         def attempt(durations):
+            args = (win, durations, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops, geo)
             stats.lp_solves += 1
-            sol = lp.solve(win, durations, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops)
+            if relaxed is not None:
+                sol = relaxed.solve(*args)
+                # A relaxation: infeasible means infeasible with the rows too; where HiGHS gave up
+                # instead, the full LP never succeeded either (590 tries on cam5000).
+                if sol is None:
+                    return None
+                if all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)):
+                    return sol
+                stats.lp_solves += 1
+            sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
         for lam in LADDER:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -44,13 +45,16 @@ class Piece:
     bulge: np.ndarray | None = None  # unit, in the arc's plane, from the chord towards the arc
     bulge_room: float = 0.0  # how far the tube reaches on that side (mm)
 
-    @property
+    # Cached: the planner asks for them tens of times per piece; a and b are never changed.
+    @cached_property
     def length(self) -> float:
         return float(np.linalg.norm(self.b - self.a))
 
-    @property
+    @cached_property
     def direction(self) -> np.ndarray:
-        return (self.b - self.a) / self.length
+        d = (self.b - self.a) / self.length
+        d.setflags(write=False)  # shared by every caller
+        return d
 
 
 def _tolerance(seg: Segment, opts: PlannerOptions) -> float:

@@ -99,6 +99,15 @@ def frames(pieces: list[Piece]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray
     return out
 
 
+class Geometry:
+    """A window's numbers that do not depend on the durations, shared by all of its solves
+    (for one list of pieces, one start point and one list of control-point counts)."""
+
+    def __init__(self, pieces: list[Piece]):
+        self.frames = frames(pieces)
+        self.tubes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
 class WindowLP:
     """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows."""
 
@@ -158,13 +167,13 @@ class WindowLP:
         return np.repeat(np.arange(6), len(idx)), np.concatenate([idx[:, ax] for _ in range(2) for ax in range(3)])
 
     # -- numbers -----------------------------------------------------------------------------
-    def solve(self, pieces, durations, start: State, limits, stops) -> list[PlannedPiece] | None:
+    def solve(self, pieces, durations, start: State, limits, stops, geo: Geometry) -> list[PlannedPiece] | None:
         """Control points for the window, or None if the solver finds no feasible point."""
         vmax, amax, jmax = limits
         w = self.w
         origin = start.p
+        fr = geo.frames
         T = np.asarray(durations, dtype=float)
-        fr = frames(pieces)
         vals, lo, hi = [], [], []
         shrink = 1.0 - LIMIT_MARGIN
         for kind, k, count, idx in self._blocks():
@@ -172,35 +181,13 @@ class WindowLP:
             n = self.ns[k]
             d1, d2, d3 = operators(n)
             d, m1, m2 = fr[k]
-            if kind == "tube":
-                coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
-                vals.append(np.tile(coef.reshape(-1), n))
-                off = coef @ (p.a - origin)
-                # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
-                # segment |m1| <= r, not an octagon: the full radius is usable.
-                planar = np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12
-                octagon = 1.0 if planar else OCTAGON
-                h = octagon * p.radius * shrink
-                low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
-                high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
-                if planar and p.bulge is not None:  # an arc chord: more room on the arc's side
-                    side = float(p.bulge @ m1)  # m1 is +-bulge in the arc's plane
-                    if abs(abs(side) - 1) < 1e-9:
-                        wide = p.bulge_room * shrink
-                        if side > 0:
-                            high[:, 1] = off[1] + wide
-                        else:
-                            low[:, 1] = off[1] - wide
-                if p.straight and n > 6:  # the middle of a programmed line stays on it
-                    inner = STRAIGHT_BAND * h
-                    low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
-                    high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
-                if k + 1 < w:  # the junction lies on the curve: keep it within reach of the vertex
-                    r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
-                    low[-1] = off + np.array([p.length - r] + [-octagon * r] * 4)
-                    high[-1] = off + np.array([p.length] + [octagon * r] * 4)
-                lo.append(low.reshape(-1))
-                hi.append(high.reshape(-1))
+            if kind == "tube":  # independent of the durations: once per window
+                if k not in geo.tubes:
+                    geo.tubes[k] = self._tube_rows(pieces, k, origin, fr[k])
+                tv, tl, th = geo.tubes[k]
+                vals.append(tv)
+                lo.append(tl)
+                hi.append(th)
             elif kind.startswith("lim"):  # rows scaled to bounds of +-1 for the solver
                 r = int(kind[3])
                 op = (d1, d2, d3)[r - 1]
@@ -237,13 +224,46 @@ class WindowLP:
         lbx, ubx = self._variable_bounds(pieces, T, start, stops)
         res = self.solver(
             g=np.zeros(self.nx),
-            a=ca.DM(self.solver.sparsity_in("a"), a_nz),
+            a=ca.DM(self.solver.sparsity_in("a"), a_nz.tolist()),  # from a list: half the time of an array
             lba=np.concatenate(lo), uba=np.concatenate(hi), lbx=lbx, ubx=ubx,
         )
         if not self.solver.stats().get("success", False):
             return None
         x = np.asarray(res["x"]).reshape(-1, 3) + origin
         return [PlannedPiece(x[self.first[k]: self.first[k] + self.ns[k]].copy(), float(T[k])) for k in range(w)]
+
+    def _tube_rows(self, pieces, k: int, origin, frame):
+        """Piece k's tube rows: coefficients, lower and upper bounds."""
+        p = pieces[k]
+        n = self.ns[k]
+        shrink = 1.0 - LIMIT_MARGIN
+        d, m1, m2 = frame
+        coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
+        off = coef @ (p.a - origin)
+        # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
+        # segment |m1| <= r, not an octagon: the full radius is usable.
+        planar = np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12
+        octagon = 1.0 if planar else OCTAGON
+        h = octagon * p.radius * shrink
+        low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
+        high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
+        if planar and p.bulge is not None:  # an arc chord: more room on the arc's side
+            side = float(p.bulge @ m1)  # m1 is +-bulge in the arc's plane
+            if abs(abs(side) - 1) < 1e-9:
+                wide = p.bulge_room * shrink
+                if side > 0:
+                    high[:, 1] = off[1] + wide
+                else:
+                    low[:, 1] = off[1] - wide
+        if p.straight and n > 6:  # the middle of a programmed line stays on it
+            inner = STRAIGHT_BAND * h
+            low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
+            high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
+        if k + 1 < self.w:  # the junction lies on the curve: keep it within reach of the vertex
+            r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
+            low[-1] = off + np.array([p.length - r] + [-octagon * r] * 4)
+            high[-1] = off + np.array([p.length] + [octagon * r] * 4)
+        return np.tile(coef.reshape(-1), n), low.reshape(-1), high.reshape(-1)
 
     def _variable_bounds(self, pieces, T, start: State, stops):
         lbx = np.full(self.nx, -np.inf)
