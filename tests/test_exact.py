@@ -35,7 +35,6 @@ from gcodetraj.plan.exact_path import (
     Ease,
     SmoothPath,
     Sub,
-    segment_bounds,
     smooth_chains,
 )
 from gcodetraj.plan.exact_time import PathPiece
@@ -185,7 +184,7 @@ def test_tampered_gamma_bound_is_caught(monkeypatch):
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_vectorised_arc_bounds_equal_the_arcs_own_and_hold_densely(seed):
-    """segment_bounds (the setup's vectorised closed form) against Arc.derivative_bounds range
+    """Arc.derivative_bounds_over (all ranges in one call) against Arc.derivative_bounds range
     by range and against dense maxima, on circles, spirals and helices in every plane."""
     rng = np.random.default_rng(seed)
     plane = str(rng.choice(["G17", "G18", "G19"]))
@@ -194,7 +193,7 @@ def test_vectorised_arc_bounds_equal_the_arcs_own_and_hold_densely(seed):
     arc = Arc(start, end, center, plane, float(rng.uniform(-9.0, 9.0)), 1, 1e6, PathControl())
     u0 = np.sort(rng.uniform(0.0, 1.0, (40, 2)), axis=1)
     u0[:5, 1] = u0[:5, 0]  # single points too
-    got = segment_bounds(arc, u0[:, 0], u0[:, 1])
+    got = arc.derivative_bounds_over(u0[:, 0], u0[:, 1])
     own = np.stack([arc.derivative_bounds(a, b) for a, b in u0])
     scale = own.max(axis=(0, 2))[None, :, None]  # each order's amplitude: both carry 1e-12 of it
     assert np.all(np.abs(got - own) <= 1e-14 * (own + scale))
@@ -206,7 +205,7 @@ def test_vectorised_arc_bounds_equal_the_arcs_own_and_hold_densely(seed):
 
 def test_line_bounds_do_not_depend_on_the_range():
     line = Line(np.array([1.0, 2.0, 3.0]), np.array([4.0, -2.0, 5.0]), 1, 1e6, PathControl())
-    got = segment_bounds(line, np.array([0.0, 0.3]), np.array([0.1, 0.3]))
+    got = line.derivative_bounds_over(np.array([0.0, 0.3]), np.array([0.1, 0.3]))
     assert got.tolist() == [line.derivative_bounds(0.0, 0.1).tolist(), line.derivative_bounds(0.3, 0.3).tolist()]
 
 

@@ -43,19 +43,14 @@ def sweep_from_rotation(start, end, center, plane: str, rotation: int) -> float:
     return sweep if rotation > 0 else -sweep
 
 
-def _harmonic_max(p: float, q: float, t0: float, t1: float) -> float:
-    """max |p cos t + q sin t| for t between t0 and t1 (exact)."""
-    amp = math.hypot(p, q)
-    if amp == 0.0:
-        return 0.0
-    lo, hi = min(t0, t1), max(t0, t1)
-    if hi - lo >= math.pi:
-        return amp
-    psi = math.atan2(q, p)
-    k = math.ceil((lo - psi) / math.pi)
-    if psi + k * math.pi <= hi:
-        return amp
-    return amp * max(abs(math.cos(lo - psi)), abs(math.cos(hi - psi)))
+def _harmonic_max(p, q, t0, t1):
+    """max |p cos t + q sin t| for t between t0 and t1, elementwise (exact): the amplitude if a
+    peak psi + k pi lies inside, else the larger end."""
+    amp = np.hypot(p, q)
+    lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
+    psi = np.arctan2(q, p)
+    peak = (hi - lo >= math.pi) | (psi + np.ceil((lo - psi) / math.pi) * math.pi <= hi)
+    return np.where(peak, amp, amp * np.maximum(np.abs(np.cos(lo - psi)), np.abs(np.cos(hi - psi))))
 
 
 def _derivative_coefficients(order: int, r: float, dr: float, w: float) -> tuple[float, float]:
@@ -149,23 +144,26 @@ class Arc(Segment):
         return self._length
 
     def derivative_bounds(self, u0: float, u1: float) -> np.ndarray:
-        """Exact per-axis maxima over [u0, u1] (up to a 1e-12 relative margin).
+        return self.derivative_bounds_over(np.array([u0]), np.array([u1]))[0]
+
+    def derivative_bounds_over(self, u0, u1) -> np.ndarray:
+        """Exact per-axis maxima over each [u0_k, u1_k] (up to a 1e-12 relative margin).
 
         Each in-plane component is A cos t + B sin t with A, B linear in r; for fixed t it is
         largest at an end of r's range, and for fixed r the harmonic maximum over the
         t-interval is exact.
         """
+        u0, u1 = np.asarray(u0, dtype=float), np.asarray(u1, dtype=float)
         ia, ib, n = self._axes
         t_lo, t_hi = self.t0 + self.sweep * u0, self.t0 + self.sweep * u1
-        radii = (self.r0 + self.dr * u0, self.r0 + self.dr * u1)
-        out = np.zeros((3, 3))
+        out = np.zeros((len(u0), 3, 3))
         for k in (1, 2, 3):
-            for r in radii:
-                a, b = _derivative_coefficients(k, r, self.dr, self.sweep)
-                amp = math.hypot(a, b) * _BOUND_MARGIN  # rounding of at(), at full amplitude
-                out[k - 1, ia] = max(out[k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi) + amp)
-                out[k - 1, ib] = max(out[k - 1, ib], _harmonic_max(b, a, t_lo, t_hi) + amp)
-        out[0, n] = abs(self.h)
+            for r in (self.r0 + self.dr * u0, self.r0 + self.dr * u1):
+                a, b = (np.broadcast_to(c, r.shape) for c in _derivative_coefficients(k, r, self.dr, self.sweep))
+                amp = np.hypot(a, b) * _BOUND_MARGIN  # rounding of at(), at full amplitude
+                out[:, k - 1, ia] = np.maximum(out[:, k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi) + amp)
+                out[:, k - 1, ib] = np.maximum(out[:, k - 1, ib], _harmonic_max(b, a, t_lo, t_hi) + amp)
+        out[:, 0, n] = abs(self.h)
         return out * (1.0 + _BOUND_MARGIN)
 
     def via_points(self, n: int) -> np.ndarray:

@@ -75,6 +75,11 @@ class Segment(ABC):
         control points for splines; never taken from samples.
         """
 
+    def derivative_bounds_over(self, u0, u1) -> np.ndarray:
+        """derivative_bounds on each [u0_k, u1_k]; shape (K, 3, 3). Lines and arcs answer all
+        ranges in one call (the per-call cost dominated exact mode's setup)."""
+        return np.stack([self.derivative_bounds(a, b) for a, b in zip(u0, u1)])
+
     @abstractmethod
     def via_points(self, n: int) -> np.ndarray:
         """n points evenly spaced by arc length, both ends included; shape (n, 3)."""

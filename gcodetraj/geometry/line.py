@@ -55,6 +55,9 @@ class Line(Segment):
         out[0] = np.abs(self.delta)
         return out
 
+    def derivative_bounds_over(self, u0, u1) -> np.ndarray:
+        return np.repeat(self.derivative_bounds(0.0, 1.0)[None], len(u0), axis=0)  # constant s'
+
     def via_points(self, n: int) -> np.ndarray:
         return self.at(np.linspace(0.0, 1.0, n))
 

@@ -17,19 +17,11 @@ T = int dw / sqrt(alpha) is a regular integral. The end is the mirror image.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from gcodetraj.geometry.arc import (
-    _BOUND_MARGIN,
-    PLANE_AXES,
-    Arc,
-    _derivative_coefficients,
-)
 from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
-from gcodetraj.geometry.line import Line
 from gcodetraj.geometry.spline import Spline
 
 JOIN_TOL = 1e-9  # relative mismatch of s', s'' (after rescaling) still treated as continuous
@@ -166,7 +158,7 @@ class SmoothPath:
             la = np.maximum(ends.min(axis=0), min(s.u0, s.u1))
             lb = np.maximum(la, np.minimum(ends.max(axis=0), max(s.u0, s.u1)))
             scale = np.array([[self.m[i]], [self.m[i] ** 2], [self.m[i] ** 3]])
-            d[rows] = np.maximum(d[rows], segment_bounds(s.seg, la, lb) * scale)
+            d[rows] = np.maximum(d[rows], s.seg.derivative_bounds_over(la, lb) * scale)
         G1, G2, G3 = (x[:, None] for x in self.ease.bounds(w0, w1).T)
         d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
         return np.stack([d0 * G1, d1 * G1**2 + d0 * G2,
@@ -186,37 +178,6 @@ class SmoothPath:
         n = np.linalg.norm(s1, axis=1, keepdims=True)
         t = s1 / np.where(n > 0, n, 1.0)
         return float(np.arccos(np.clip(np.einsum("ij,ij->i", t[1:], t[:-1]), -1, 1)).sum())
-
-
-def segment_bounds(seg: Segment, u0: np.ndarray, u1: np.ndarray) -> np.ndarray:
-    """seg.derivative_bounds on each [u0_k, u1_k], shape (K, 3, 3): a line's do not depend on
-    the range, an arc's closed form is vectorised here (the per-call cost dominated the setup
-    of a piece); splines are taken range by range."""
-    if isinstance(seg, Line):
-        return np.repeat(seg.derivative_bounds(0.0, 1.0)[None], len(u0), axis=0)
-    if not isinstance(seg, Arc):
-        return np.stack([seg.derivative_bounds(a, b) for a, b in zip(u0, u1)])
-    ia, ib, n = PLANE_AXES[seg.plane]
-    t_lo, t_hi = seg.t0 + seg.sweep * u0, seg.t0 + seg.sweep * u1
-    out = np.zeros((len(u0), 3, 3))
-    for k in (1, 2, 3):  # as Arc.derivative_bounds: both ends of r's range, harmonic maxima in t
-        for r in (seg.r0 + seg.dr * u0, seg.r0 + seg.dr * u1):
-            a, b = (np.broadcast_to(c, r.shape) for c in _derivative_coefficients(k, r, seg.dr, seg.sweep))
-            amp = np.hypot(a, b) * _BOUND_MARGIN
-            out[:, k - 1, ia] = np.maximum(out[:, k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi) + amp)
-            out[:, k - 1, ib] = np.maximum(out[:, k - 1, ib], _harmonic_max(b, a, t_lo, t_hi) + amp)
-    out[:, 0, n] = abs(seg.h)
-    return out * (1.0 + _BOUND_MARGIN)
-
-
-def _harmonic_max(p: np.ndarray, q: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
-    """max |p cos t + q sin t| for t between t0 and t1, elementwise (exact): the amplitude if a
-    peak psi + k pi lies inside, else the larger end."""
-    amp = np.hypot(p, q)
-    lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
-    psi = np.arctan2(q, p)
-    peak = (hi - lo >= math.pi) | (psi + np.ceil((lo - psi) / math.pi) * math.pi <= hi)
-    return np.where(peak, amp, amp * np.maximum(np.abs(np.cos(lo - psi)), np.abs(np.cos(hi - psi))))
 
 
 def _speed(s: Sub, u: float) -> float:
