@@ -24,7 +24,7 @@ import numpy as np
 from gcodetraj.api import compile_program
 from gcodetraj.config import load_machine
 from gcodetraj.gcode.load import load_program
-from gcodetraj.plan.coupled import _Limits, rest_to_rest
+from gcodetraj.plan.coupled import rest_to_rest
 from gcodetraj.plan.pieces import build_pieces
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +47,7 @@ def cam_program(n_moves: int = 5000, seed: int = 7) -> str:
 
 
 def exact_stop_time(program, config) -> float:
-    lim = _Limits(config)
+    lim = config.limits.to_limits()
     pieces = build_pieces(program, config.planner)
     return sum(rest_to_rest(p, config.planner.control_points, lim).duration for p in pieces)
 

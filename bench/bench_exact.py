@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from butterfly_sample import butterfly_gcode  # noqa: E402
-from gcodetraj.api import verification_limits  # noqa: E402
+
 from gcodetraj.config import load_machine  # noqa: E402
 from gcodetraj.emit.sample import sample  # noqa: E402
 from gcodetraj.gcode.load import load_program  # noqa: E402
@@ -59,8 +59,8 @@ def run(name: str) -> None:
             plan = plan_exact(program, config, method=method, n_spans=n)
             cpu = time.process_time() - cpu
             table = sample(plan.trajectory, config.planner.period)
-            check = verify_table(table, program, verification_limits(config), lambda s: 1e-6)
-            lv, la, lj = config.limits.arrays()
+            check = verify_table(table, program, config.limits.to_limits(), lambda s: 1e-6)
+            lv, la, lj = config.limits.to_limits()
             ratios = [np.abs(table.v).max(axis=0).max() / lv.min(), np.abs(table.a).max(axis=0).max() / la.min(),
                       np.abs(table.j).max(axis=0).max() / lj.min()]
             tm, tc = thesis[method]

@@ -1,11 +1,17 @@
-"""The library entry points: compile a program to a checked trajectory, and verify a table.
+"""The library's face: one entry call a job, each returning a result object.
 
     from gcodetraj.api import compile_program
     from gcodetraj.config import load_machine
     result = compile_program("part.nc", load_machine("machine.toml"))
     result.table.p, result.report["motion_time_s"]
 
-Nothing is returned, and nothing is written, unless the dense check passed.
+- ``compile_program`` (+ ``write_outputs``): plan, sample and densely check a program;
+- ``verify_program``: check a table against its program and the limits;
+- ``pareto_program`` (+ ``write_pareto_outputs``): the time-jerk front along one curve;
+- ``catch_program`` (+ ``write_catch_outputs``): the reduced-impact catch of the 3-link arm.
+
+Nothing is returned, and nothing is written, unless the dense check passed. The CLI
+(gcodetraj/cli/) only parses options, calls these and prints.
 """
 
 from __future__ import annotations
@@ -15,12 +21,10 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from types import SimpleNamespace
+from functools import partial
 
-import numpy as np
-
-from gcodetraj.config import MachineConfig
-from gcodetraj.errors import GcodetrajError, SourceSpot, VerificationError
+from gcodetraj.config import PERIOD_RANGE, MachineConfig
+from gcodetraj.errors import ConfigError, GcodetrajError, SourceSpot, VerificationError
 from gcodetraj.geometry.base import Program
 
 
@@ -40,11 +44,6 @@ class CompileResult:
                 f"({r['max_contour_error_ratio']:.3f} of its tolerance), fallbacks {len(r['solver']['fallbacks'])}")
 
 
-def verification_limits(config: MachineConfig) -> SimpleNamespace:
-    v, a, j = config.limits.arrays()
-    return SimpleNamespace(vmax=v, amax=a, jmax=j)
-
-
 def _block_durations(traj) -> dict[str, float]:
     out: dict[int, float] = {}
     for piece in traj.pieces:
@@ -55,27 +54,20 @@ def _block_durations(traj) -> dict[str, float]:
 
 
 def _report(program, config, plan, table, check, wall) -> dict:
-    limits = verification_limits(config)
-    ratio = {
-        "v": (np.max(np.abs(table.v), axis=0) / limits.vmax).tolist(),
-        "a": (np.max(np.abs(table.a), axis=0) / limits.amax).tolist(),
-        "j": (np.max(np.abs(table.j), axis=0) / limits.jmax).tolist(),
-    }
+    limits = config.limits.to_limits()
     contour = next((c for c in check.checks if c.name == "contour"), None)
     return {
         "format": "gcodetraj-report-1",
         "source": os.path.basename(program.file),
         "motion_time_s": float(plan.trajectory.duration),
         "block_durations_s": _block_durations(plan.trajectory),
-        "max_ratio": ratio,
+        "max_ratio": limits.ratios(table.v, table.a, table.j),
         "max_contour_error_mm": float(contour.detail.get("max_error_mm", 0.0)) if contour else 0.0,
         "max_contour_error_ratio": float(contour.worst_ratio) if contour else 0.0,  # error / that block's tolerance
         "tolerance_mm": config.planner.tolerance,
-        "limits": {"vmax": list(config.limits.vmax), "amax": list(config.limits.amax),
-                   "jmax": list(config.limits.jmax)},
+        "limits": limits.to_json(),
         "period_s": config.planner.period,
-        "solver": {"pieces": plan.stats.pieces, "windows": plan.stats.windows,
-                   "lp_solves": plan.stats.lp_solves, "fallbacks": plan.stats.fallbacks},
+        "solver": plan.stats.to_json(),
         "verify": {c.name: {"ok": c.ok, "worst_ratio": c.worst_ratio, "where": c.where} for c in check.checks},
         "wall_time_s": wall,
     }
@@ -94,17 +86,21 @@ def _check_table_size(traj, planner, path: str) -> None:
         SourceSpot(path, int(line)))
 
 
-MODES = ("coupled", "exact", "stop", "grid")
-
-
-def _plan(program, config, mode: str, progress):
+def planner(mode: str):
+    """The planner of a ``compile --mode``: each answers plan(program, config, progress)."""
     if mode == "coupled":
         from gcodetraj.plan.coupled import plan_coupled
 
-        return plan_coupled(program, config, progress)
+        return plan_coupled
     from gcodetraj.plan.exact import plan_exact
 
-    return plan_exact(program, config, method="grid" if mode == "grid" else "hull", stop_every_block=mode == "stop")
+    exact = {"exact": partial(plan_exact, method="hull"),
+             "stop": partial(plan_exact, method="hull", stop_every_block=True),
+             "grid": partial(plan_exact, method="grid")}
+    return exact[mode]
+
+
+MODES = ("coupled", "exact", "stop", "grid")  # the keys planner() knows
 
 
 def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
@@ -118,7 +114,6 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     ``progress(done_pieces, total_pieces)`` goes to the planner."""
     from gcodetraj.emit.sample import sample
     from gcodetraj.gcode.load import load_program
-    from gcodetraj.plan.pieces import tolerance_of
     from gcodetraj.verify import verify_table
 
     if mode not in MODES:
@@ -127,14 +122,11 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     program = load_program(path, start)
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
-    plan = _plan(program, config, mode, progress)
+    plan = planner(mode)(program, config, progress)
     _check_table_size(plan.trajectory, config.planner, path)
     table = sample(plan.trajectory, config.planner.period, os.path.basename(path))
-    check = verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
-    if not check.ok:
-        bad = [c for c in check.checks if not c.ok]
-        raise VerificationError("the planned table failed the dense check, nothing was written:\n"
-                                + "\n".join(f"  {c.name}: {c.where} {c.detail}" for c in bad), SourceSpot(path))
+    check = verify_table(table, program, config.limits.to_limits(), config.planner.tolerance_for)
+    _require_pass(check, "the planned table", path)
     wall = time.perf_counter() - t0
     report = _report(program, config, plan, table, check, wall)
     report["mode"] = mode
@@ -157,13 +149,157 @@ def write_outputs(result: CompileResult, output: str, fmt: str, report_path: str
         write_report(result.report, report_path)
 
 
-def verify_file(program_path: str, table_path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)):
+def verify_program(program_path: str, table_path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)):
+    """Check a table file (CSV or NPZ) against its program and the limits -> VerifyResult."""
     from gcodetraj.emit.table_csv import read_csv
     from gcodetraj.emit.table_npz import read_npz
     from gcodetraj.gcode.load import load_program
-    from gcodetraj.plan.pieces import tolerance_of
     from gcodetraj.verify import verify_table
 
     program = load_program(program_path, start)
     table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
-    return verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
+    return verify_table(table, program, config.limits.to_limits(), config.planner.tolerance_for)
+
+
+def _require_pass(check, what: str, path: str) -> None:
+    if not check.ok:
+        bad = [c for c in check.checks if not c.ok]
+        raise VerificationError(f"{what} failed the dense check, nothing was written:\n"
+                                + "\n".join(f"  {c.name}: {c.where} {c.detail}" for c in bad), SourceSpot(path))
+
+
+@dataclass
+class ParetoRun:
+    """The front along one curve, the chosen point's checked table, and its report."""
+
+    result: object  # gcodetraj.plan.pareto.ParetoResult
+    table: object  # gcodetraj.emit.sample.Table
+    verification: object  # gcodetraj.verify.VerifyResult
+    report: dict
+    fit: dict | None  # the G1 chain's fit (method, via_points, n_ctrl, max_deviation_mm), None for a NURBS
+
+    def summary(self) -> str:
+        r, name, chosen = self.result, self.report["source"], self.result.chosen
+        head = ""
+        if self.fit:
+            f = self.fit
+            head = (f"{name}: {f['method']} fit of {f['via_points']} via-points, {f['n_ctrl']} control points; "
+                    f"max deviation from the G1 polyline {f['max_deviation_mm']:.4g} mm\n")
+        return head + (f"{name}: {'linear u = lambda t, ' if r.stats['reparam'] == 'linear' else ''}"
+                       f"front of {len(r.points)} points, t_f {r.points[0].t_f:.4f}..{r.points[-1].t_f:.4f} s; "
+                       f"{'knee' if chosen is r.knee else 'chosen'} omega {chosen.omega:.4f}: t_f {chosen.t_f:.4f} s, "
+                       f"J {chosen.jerk_integral:.6g} mm^2/s^5; {r.stats['nlp_solves']} NLP solves, "
+                       f"{r.stats['wall_time_s']:.1f} s")
+
+
+def pareto_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0), *, fit: str = "interpolate",
+                   fit_points: int | None = None, reparam: str = "bspline", t_max: float | None = None,
+                   omega: float | None = None, n_ctrl: int = 16, p_limit: float = 0.01) -> ParetoRun:
+    """The time-jerk Pareto front along one smooth curve (a G5.2 block, or a fitted G1 chain),
+    and the knee (or ``omega``'s point) as a densely checked table."""
+    from gcodetraj.emit.sample import sample
+    from gcodetraj.gcode.load import load_program
+    from gcodetraj.plan.pareto import plan_pareto
+    from gcodetraj.plan.pareto_path import pareto_curve
+    from gcodetraj.verify import verify_table
+
+    program = load_program(path, start)
+    curve = pareto_curve(program, path, fit, fit_points, end_rest=reparam == "linear")
+    limits = config.limits.to_limits()
+    result = plan_pareto(curve.seg, limits, t_max, omega, n_ctrl, p_limit, reparam)
+    table = sample(result.trajectory(curve.u_marks), config.planner.period, os.path.basename(path))
+    check = verify_table(table, curve.program, limits, config.planner.tolerance_for)
+    _require_pass(check, "the chosen point's table", path)
+    chosen = result.chosen
+    table.meta.update({"mode": "pareto" if reparam == "bspline" else "pareto-linear", "omega": chosen.omega,
+                       "knee": chosen is result.knee, "tolerance_mm": config.planner.tolerance})
+    return ParetoRun(result, table, check, _pareto_report(path, config, result, table, check, curve.fit), curve.fit)
+
+
+def _pareto_report(path, config, result, table, check, fit) -> dict:
+    limits = config.limits.to_limits()
+    st = result.stats
+    return {
+        "format": "gcodetraj-pareto-report-1",
+        "source": os.path.basename(path),
+        "reparam": st["reparam"],
+        "segment": {"kind": result.seg.kind, "line": result.seg.line, "length_mm": result.seg.length},
+        "fit": fit,
+        "path_derivative_bounds": result.bounds.tolist(),
+        "limits": {**limits.to_json(), "feed_mm_s": float(result.seg.feed)},
+        "t_max_s": result.t_max,
+        "utopia": list(st["utopia"]), "nadir": list(st["nadir"]),
+        "knee": result.knee.to_json(result.normalised(result.knee)),
+        "chosen": result.chosen.to_json(result.normalised(result.chosen)),
+        "points": [q.to_json(result.normalised(q)) for q in result.points],
+        "solver": {k: st[k] for k in ("nlp_solves", "resolves", "failed", "dropped_dominated", "n_ctrl", "degree",
+                                      "p_limit", "n_spans") if k in st},
+        **({"lambda": st["lambda"]} if "lambda" in st else {"chosen_span_bounds": st["chosen_span_bounds"]}),
+        "motion_time_s": float(table.t[-1]),
+        "max_ratio": limits.ratios(table.v, table.a, table.j),
+        "verify": {c.name: {"ok": c.ok, "worst_ratio": c.worst_ratio, "where": c.where} for c in check.checks},
+        "period_s": config.planner.period,
+    }
+
+
+def write_pareto_outputs(run: ParetoRun, output: str, front_path: str, report_path: str | None,
+                         figures: dict | None = None, plot_dir: str | None = None) -> None:
+    """The front CSV (omega,t_f,jerk_integral), the table, the report and any figures."""
+    from gcodetraj.emit.atomic import atomic_write
+    from gcodetraj.emit.report import write_report
+    from gcodetraj.emit.table_csv import write_csv
+
+    with atomic_write(front_path) as f:
+        f.write("omega,t_f,jerk_integral\n")
+        for q in run.result.points:
+            f.write(f"{q.omega!r},{q.t_f!r},{q.jerk_integral!r}\n")
+    write_csv(run.table, output)
+    if report_path:
+        write_report(run.report, report_path)
+    if figures:
+        from gcodetraj.plot.save import save_figures
+
+        save_figures(figures, plot_dir, os.path.splitext(run.report["source"])[0], "png")
+
+
+@dataclass
+class CatchRun:
+    """A planned, densely checked catch: row times, the joint table's columns, its header and report."""
+
+    result: object  # gcodetraj.catch.plan.CatchResult
+    t: object  # (n,) row times
+    columns: object  # (n, 13) in the gcodetraj-joints-1 order
+    meta: dict
+    report: dict
+
+    def summary(self) -> str:
+        return self.result.summary()
+
+
+def catch_program(spec_path: str, period: float = 0.001) -> CatchRun:
+    """Plan the reduced-impact catch a spec (TOML) describes and check its sampled table."""
+    import math
+
+    from gcodetraj.catch.plan import plan_catch
+    from gcodetraj.catch.spec import load_catch_spec
+
+    lo, hi = PERIOD_RANGE
+    if not (math.isfinite(period) and lo <= period <= hi):
+        raise ConfigError(f"period = {period:g} s is out of range: expected {lo:g} <= period <= {hi:g} s")
+    result = plan_catch(load_catch_spec(spec_path))
+    t, cols = result.sample(period)
+    result.verify(cols)  # nothing is written unless the dense check passes
+    meta = {"period_s": float(period), "catch_time_s": result.t_c, "decel_time_s": result.t_d,
+            "source": os.path.basename(spec_path)}
+    report = result.report(cols)
+    report["period_s"] = float(period)
+    return CatchRun(result, t, cols, meta, report)
+
+
+def write_catch_outputs(run: CatchRun, output: str, report_path: str | None) -> None:
+    from gcodetraj.catch.table import write_joints_csv
+    from gcodetraj.emit.report import write_report
+
+    write_joints_csv(run.t, run.columns, run.meta, output)
+    if report_path:
+        write_report(run.report, report_path)

@@ -15,6 +15,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from gcodetraj.errors import ConfigError, SourceSpot
+from gcodetraj.geometry.base import PathMode, Segment
+from gcodetraj.limits import Limits
 
 AXES = ("x", "y", "z")
 
@@ -47,8 +49,8 @@ def _axis_triple(name: str, value) -> tuple[float, float, float]:
     return tuple(float(v) for v in values)
 
 
-class Limits(BaseModel):
-    """Per-axis kinematic limits of the feed drives."""
+class LimitsSection(BaseModel):
+    """``[limits]``: per-axis kinematic limits of the feed drives."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -61,12 +63,12 @@ class Limits(BaseModel):
     def _check(cls, value, info):
         return _axis_triple(info.field_name, value)
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return np.array(self.vmax), np.array(self.amax), np.array(self.jmax)
+    def to_limits(self) -> Limits:
+        return Limits(np.array(self.vmax), np.array(self.amax), np.array(self.jmax))
 
 
 class PlannerOptions(BaseModel):
-    """How the planner and the emitter work."""
+    """``[planner]``: how the planner and the emitter work, and the tolerance policy."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -80,6 +82,17 @@ class PlannerOptions(BaseModel):
     # Largest table compile builds: it is sampled and checked in memory, ~0.45 kB a row at peak
     # (25 M rows: ~7 h of motion at 1 ms, ~11 GB). Past it compile refuses rather than run out.
     max_rows: int = 25_000_000
+
+    def tolerance_for(self, seg: Segment) -> float:
+        """The path tolerance a segment is held to (mm), by the planner and the verifier alike:
+        rapids the rapid tolerance, G61 the exact tolerance, G64 P its P (at least the exact
+        tolerance), else the default."""
+        if seg.kind == "rapid":
+            return self.rapid_tolerance
+        if seg.control.mode is PathMode.EXACT_PATH:
+            return self.exact_tolerance
+        p = seg.control.p
+        return self.tolerance if p is None or p <= 0 else max(p, self.exact_tolerance)
 
     @field_validator("period")
     @classmethod
@@ -138,11 +151,12 @@ class PlannerOptions(BaseModel):
 class MachineConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    limits: Limits = Limits()
+    limits: LimitsSection = LimitsSection()
     planner: PlannerOptions = PlannerOptions()
 
 
-def _first_message(err: ValidationError) -> str:
+def validation_message(err: ValidationError) -> str:
+    """The first pydantic error as "section.key: what is wrong"."""
     e = err.errors()[0]
     where = ".".join(str(p) for p in e["loc"])
     msg = e["msg"].removeprefix("Value error, ")
@@ -209,4 +223,4 @@ def load_machine(path: str | None, overrides: dict | None = None) -> MachineConf
             spot = SourceSpot("<command line>")
         else:
             spot = _locate(path, loc, at_key=first["type"] == "extra_forbidden")
-        raise ConfigError(_first_message(e), spot) from None
+        raise ConfigError(validation_message(e), spot) from None

@@ -12,9 +12,9 @@ from click.testing import CliRunner
 
 from gcodetraj.cli import main
 from gcodetraj.errors import ConfigError, InfeasibleError
-from gcodetraj.plan import arm3
-from gcodetraj.plan.catch import plan_catch, workspace_time
-from gcodetraj.plan.catch_spec import parse_catch_spec
+from gcodetraj.catch import kinematics
+from gcodetraj.catch.plan import plan_catch, workspace_time
+from gcodetraj.catch.spec import parse_catch_spec
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "catch.toml"
 
@@ -57,8 +57,8 @@ def test_sample_is_the_thesis_case(spec):
 def test_catch_position_and_velocity_at_t_c(spec, result):
     q, dq, _ = result.at([spec.catch.time])  # the spline itself, exactly at t_c
     links = spec.arm.links
-    assert np.max(np.abs(arm3.fk(links, q)[0] - spec.catch.position)) <= 1e-6
-    assert np.max(np.abs(arm3.fk_velocity(links, q, dq)[0] - spec.catch.velocity)) <= 1e-6
+    assert np.max(np.abs(kinematics.fk(links, q)[0] - spec.catch.position)) <= 1e-6
+    assert np.max(np.abs(kinematics.fk_velocity(links, q, dq)[0] - spec.catch.velocity)) <= 1e-6
     # the orientation is held: no gripper rotation at the catch
     assert abs(np.sum(dq[0])) <= 1e-9
 
@@ -70,7 +70,7 @@ def test_starts_in_initial_state_ends_at_rest_in_workspace(spec, result):
     np.testing.assert_allclose(ddq[0], spec.initial.ddq, atol=1e-9)
     np.testing.assert_allclose(dq[1], 0.0, atol=1e-9)
     np.testing.assert_allclose(ddq[1], 0.0, atol=1e-9)
-    end = arm3.fk(spec.arm.links, q[1])
+    end = kinematics.fk(spec.arm.links, q[1])
     expected = np.array(spec.catch.position) + 0.5 * np.array(spec.catch.velocity) * result.t_d  # (5.20)
     np.testing.assert_allclose(end, expected, atol=1e-9)
     assert spec.workspace.x[0] <= end[0] <= spec.workspace.x[1]
@@ -130,7 +130,7 @@ def test_cli_writes_table_and_report(tmp_path, result):
     assert cols == "t,q1,q2,q3,dq1,dq2,dq3,ddq1,ddq2,ddq3,x,y,vx,vy".split(",")
     assert data[0, 0] == 0 and data[-1, 0] == pytest.approx(result.duration, abs=1e-15)
     links = (0.20, 0.15, 0.10)
-    np.testing.assert_allclose(data[:, 10:12], arm3.fk(links, data[:, 1:4]), atol=1e-12)
+    np.testing.assert_allclose(data[:, 10:12], kinematics.fk(links, data[:, 1:4]), atol=1e-12)
     k = int(np.argmin(np.abs(data[:, 0] - 0.3)))
     assert np.max(np.abs(data[k, 10:12] - (0.1, 0.3))) <= 1e-6  # row t_c is on the 1 ms grid
     report = json.loads(rep.read_text())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -97,7 +98,7 @@ def _broken(compiled, tmp_path, how):
     t = tab.t.copy()
     mid = len(t) // 2
     if how == "velocity spike":
-        v[mid, 0] += 50.0
+        v[mid, 0] += 200.0  # beyond vmax, and inconsistent with the positions
     elif how == "shifted path":
         p[mid:mid + 200, 1] += 0.5
     elif how == "skipped stretch":
@@ -114,10 +115,16 @@ def _broken(compiled, tmp_path, how):
     return out
 
 
-@pytest.mark.parametrize("how", ["velocity spike", "shifted path", "skipped stretch"])
-def test_broken_tables_fail_verify(compiled, tmp_path, how):
+# Each tampering must be caught by the check that owns it (and the untouched table passes).
+@pytest.mark.parametrize("how, check", [("velocity spike", "v-column"), ("shifted path", "contour"),
+                                        ("skipped stretch", "coverage")])
+def test_broken_tables_fail_verify(compiled, tmp_path, how, check):
+    table, _ = compiled["pocket", 0.2]
+    assert run("verify", SAMPLES / "pocket.ngc", table, "--tol", 0.2, *LIMITS).exit_code == 0
     res = run("verify", SAMPLES / "pocket.ngc", _broken(compiled, tmp_path, how), "--tol", 0.2, *LIMITS)
     assert res.exit_code == 1, res.output
+    assert "verify: FAILED" in res.output
+    assert re.search(rf"^  FAIL {re.escape(check)}\b", res.output, re.M), res.output
 
 
 BAD_LIMITS = [

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from gcodetraj.api import compile_program, verification_limits
+from gcodetraj.api import compile_program
 from gcodetraj.cli import main as cli_main
 from gcodetraj.config import load_machine
 from gcodetraj.emit.sample import sample
@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 NURBS = ROOT.parent / "shared" / "corpus" / "linuxcnc" / "nc_files" / "nurbs" / "G5" / "nurbs-xy.ngc"
 LINE_ARC = "G21 G17 G90\nG0 X0 Y0\nF4000\nG1 X30 Y0\nG3 X40 Y10 I0 J10\nG1 X40 Y30\nM2\n"
 CONFIG = load_machine(None, {"limits": {"vmax": 80, "amax": 500, "jmax": 10000}})
-LIMITS = CONFIG.limits.arrays()
+LIMITS = tuple(CONFIG.limits.to_limits())
 
 
 def _program(tmp_path, text):
@@ -56,7 +56,7 @@ def _program(tmp_path, text):
 
 def _check(program, plan):
     table = sample(plan.trajectory, CONFIG.planner.period)
-    return table, verify_table(table, program, verification_limits(CONFIG), lambda s: 1e-6)
+    return table, verify_table(table, program, CONFIG.limits.to_limits(), lambda s: 1e-6)
 
 
 def test_line_arc_passes_verify_and_rests(tmp_path):
@@ -218,7 +218,7 @@ def test_a_reused_solution_equals_a_fresh_one(tmp_path):
     is what a solve of that piece alone gives, certified on its own bounds."""
     program = _program(tmp_path, LOOP)
     plan = plan_exact(program, CONFIG)
-    assert (plan.stats.lp_solves, plan.stats.reused) == (2, 3)
+    assert (plan.stats.nlp_solves, plan.stats.reused) == (2, 3)
     for piece in plan.trajectory.pieces:
         prob = _Problem(piece.path, piece.n_spans, LIMITS, SUB_PLAIN)
         fresh = _solve_hull(prob, ExactStats())
@@ -226,7 +226,7 @@ def test_a_reused_solution_equals_a_fresh_one(tmp_path):
         assert max(prob.ratios(piece.alpha)) <= 1.0
     assert _check(program, plan)[1].ok
     other = _program(tmp_path, LOOP.replace("G1 X0 Y14", "G1 X0.5 Y14"))  # 9.5 mm: a new shape
-    assert plan_exact(other, CONFIG).stats.lp_solves == 3
+    assert plan_exact(other, CONFIG).stats.nlp_solves == 3
 
 
 # --- straight lines against the analytic jerk-limited rest-to-rest time --------------------

@@ -96,7 +96,7 @@ def test_wheel_contents(tmp_path):
         names = set(zf.namelist())
         assert f"gcodetraj/grammars/{GRAMMAR}" in names, "grammar missing from the wheel"
         assert zf.read(f"gcodetraj/grammars/{GRAMMAR}").strip(), "grammar in the wheel is empty"
-        assert "gcodetraj/cli.py" in names, "gcodetraj/cli.py missing from the wheel"
+        assert "gcodetraj/cli/__init__.py" in names, "gcodetraj/cli/ missing from the wheel"
         ep_names = [n for n in names if n.endswith(".dist-info/entry_points.txt")]
         assert len(ep_names) == 1, f"no entry_points.txt in the wheel: {sorted(names)}"
         entry_points = zf.read(ep_names[0]).decode("utf-8")

@@ -12,12 +12,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gcodetraj.api import verification_limits
 from gcodetraj.cli import main
 from gcodetraj.config import load_machine
 from gcodetraj.emit.table_csv import read_csv
 from gcodetraj.gcode.load import load_program
-from gcodetraj.plan.pieces import tolerance_of
 from gcodetraj.spline.bspline import basis_matrix
 from gcodetraj.verify import verify_table
 
@@ -65,13 +63,13 @@ def test_knee_table_passes_verify_and_rests(run):
     table = run["table"]
     program = load_program(str(TRIDENT))
     config = load_machine(None)
-    check = verify_table(table, program, verification_limits(config), tolerance_of(config.planner))
+    check = verify_table(table, program, config.limits.to_limits(), config.planner.tolerance_for)
     assert check.ok, check.summary()
     for row in (0, -1):
         assert np.all(np.abs(table.v[row]) <= 1e-9) and np.all(np.abs(table.a[row]) <= 1e-9)
     seg = program.segments[0]
     assert np.allclose(table.p[0], seg.start, atol=1e-9) and np.allclose(table.p[-1], seg.end, atol=1e-9)
-    lim = verification_limits(config)
+    lim = config.limits.to_limits()
     assert np.all(np.abs(table.j) <= lim.jmax) and np.all(np.abs(table.a) <= lim.amax)
     assert np.all(np.abs(table.v) <= lim.vmax)
 
@@ -213,7 +211,7 @@ def _sshape_curve():
 
 
 def _limits():
-    from gcodetraj.plan.pareto import Limits
+    from gcodetraj.limits import Limits
 
     return Limits(np.full(3, 80.0), np.full(3, 500.0), np.full(3, 20000.0))
 

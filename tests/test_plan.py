@@ -10,7 +10,7 @@ from gcodetraj.emit.sample import sample
 from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
 from gcodetraj.geometry.line import Line
 from gcodetraj.plan import coupled
-from gcodetraj.plan.coupled import _exact_ok, _Limits, plan_coupled, rest_to_rest
+from gcodetraj.plan.coupled import _exact_ok, plan_coupled, rest_to_rest
 from gcodetraj.plan.pieces import Piece, build_pieces
 from gcodetraj.plan.window import PlannedPiece, operators
 
@@ -46,7 +46,20 @@ def test_corners_hold_limits_and_tolerance(tol):
     segs = polyline(ZIGZAG)
     config = MachineConfig(planner=PlannerOptions(tolerance=tol))
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, tol, config)
-    assert res.stats.fallbacks == [] or len(res.stats.fallbacks) < len(segs)
+    assert res.stats.fallbacks == []  # every window found an LP solution
+
+
+# Blending inside the tolerance must never lose to stopping at every corner (G61.1). At tight
+# tolerances the chord formulation does (issue 16): 2.544 s against 2.430 s at 0.001 mm.
+@pytest.mark.parametrize("tol", [0.2, pytest.param(0.01, marks=pytest.mark.xfail(strict=True, reason="issue 16")),
+                                 pytest.param(0.001, marks=pytest.mark.xfail(strict=True, reason="issue 16"))])
+def test_blending_beats_stopping_at_every_corner(tol):
+    config = MachineConfig(planner=PlannerOptions(tolerance=tol))
+    segs = polyline(ZIGZAG)
+    stops = polyline(ZIGZAG, control=PathControl(mode=PathMode.EXACT_STOP))
+    blended = plan_coupled(Program("z.nc", segs[0].start, segs), config).trajectory.duration
+    stopped = plan_coupled(Program("z.nc", stops[0].start, stops), config).trajectory.duration
+    assert blended < 0.95 * stopped
 
 
 def test_looser_tolerance_is_faster():
@@ -124,7 +137,7 @@ def test_tightener_keeps_only_what_the_lp_accepted():
 
 
 def test_exact_check_rejects_violations():
-    lim = _Limits(MachineConfig())
+    lim = MachineConfig().limits.to_limits()
     piece = Piece(np.zeros(3), np.array([10.0, 0, 0]), 0.1, np.inf, False, [(0.0, 1)])
     n = 8
     good = rest_to_rest(piece, n, lim)
@@ -138,7 +151,7 @@ def test_exact_check_rejects_violations():
 
 
 def test_rest_to_rest_is_tight():
-    lim = _Limits(MachineConfig())
+    lim = MachineConfig().limits.to_limits()
     piece = Piece(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
     rr = rest_to_rest(piece, 8, lim)
     d1, d2, d3 = operators(8)
@@ -175,7 +188,7 @@ def test_arc_chord_region_lies_within_tolerance(radius, tol):
     prog = Program("a.nc", arc.start, [arc])
     pieces = build_pieces(prog, PlannerOptions(tolerance=tol))
     assert len(pieces) > 1 and all(p.bulge is not None for p in pieces)
-    lim = _Limits(MachineConfig())
+    lim = MachineConfig().limits.to_limits()
     for p in pieces:
         d = p.direction
         corners = [p.a + s * p.length * d + off for s in (0.0, 0.5, 1.0)

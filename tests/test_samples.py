@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from gcodetraj.gcode.load import load_program
 
 SAMPLES = Path(__file__).resolve().parents[1] / "samples"
 
@@ -23,25 +23,8 @@ EXPECTED = {
 FIRST_FEED_START = {"tut.ngc": (7.0, 0.0, 0.0), "pocket.ngc": (3.0, 0.0, 0.0)}
 
 
-def _load_program():
-    if importlib.util.find_spec("gcodetraj.gcode.load") is None:
-        pytest.skip("gcodetraj.gcode.load not written yet")
-    module = importlib.import_module("gcodetraj.gcode.load")  # a broken module fails, not skips
-    return module.load_program
-
-
-@pytest.fixture(scope="module")
-def load_program():
-    return _load_program()
-
-
-def test_expected_counts_are_as_designed():
-    assert Counter(EXPECTED["tut.ngc"]) == {L: 6, A: 3, S: 2, R: 1}
-    assert Counter(EXPECTED["pocket.ngc"]) == {L: 14, A: 12, R: 1}
-
-
 @pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_sample_segments(load_program, name):
+def test_sample_segments(name):
     path = SAMPLES / name
     if not path.is_file():
         pytest.skip(f"{path} not present (tests run outside the source tree)")
@@ -59,7 +42,7 @@ def test_sample_segments(load_program, name):
         assert gap <= 1e-9, f"{name}: line {prev.line} ends {prev.end}, line {nxt.line} starts {nxt.start}"
 
 
-def test_pocket_loops_close(load_program):
+def test_pocket_loops_close():
     path = SAMPLES / "pocket.ngc"
     if not path.is_file():
         pytest.skip(f"{path} not present")

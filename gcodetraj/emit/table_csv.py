@@ -43,7 +43,7 @@ def format_numbers(values) -> list[str]:
     return out.tolist()
 
 
-def _meta_text(value) -> str:
+def meta_text(value) -> str:
     if isinstance(value, float):
         return format_numbers([value])[0] if math.isfinite(value) else repr(value)
     return " ".join(str(value).split("\n"))
@@ -58,7 +58,7 @@ def _header_lines(meta: dict) -> list[str]:
         raise ValueError(f"meta keys must be non-empty text without ':' or newlines: {bad}")
     fixed = {"format": FORMAT, "units": "mm"}
     keys = list(FIRST_KEYS) + sorted(k for k in meta if k not in FIRST_KEYS)
-    return [f"# {k}: {_meta_text(fixed[k] if k in fixed else meta[k])}\n" for k in keys]
+    return [f"# {k}: {meta_text(fixed[k] if k in fixed else meta[k])}\n" for k in keys]
 
 
 def write_csv(table: Table, path) -> None:

@@ -13,16 +13,17 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
 
 from gcodetraj.config import MachineConfig
 from gcodetraj.errors import InfeasibleError, SourceSpot
-from gcodetraj.geometry.base import Dwell, Program, Segment
+from gcodetraj.geometry.base import Program
+from gcodetraj.limits import Limits
 from gcodetraj.plan import reference
+from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import Piece, build_pieces
 from gcodetraj.plan.window import (
     Geometry,
@@ -55,55 +56,46 @@ FEED_IDLE = 0.5
 
 
 @dataclass
-class PlanStats:
-    pieces: int = 0
+class CoupledStats(PlanStats):
+    """PlanStats plus the rolling horizon's windows and its HiGHS LP solves."""
+
     windows: int = 0
     lp_solves: int = 0
-    fallbacks: list = field(default_factory=list)  # {"line": .., "reason": ..}
-    wall_s: float = 0.0
 
 
-@dataclass
-class PlanResult:
-    trajectory: Trajectory
-    stats: PlanStats
+def feed_can_bind(p: Piece, lim: Limits) -> bool:
+    """Whether F can bind: below the largest speed the per-axis limits allow."""
+    return p.feed < float(np.linalg.norm(lim.vmax))
 
 
-class _Limits:
-    def __init__(self, config: MachineConfig):
-        self.v, self.a, self.j = config.limits.arrays()
-
-    def feed_limits(self, p: Piece) -> bool:
-        """Whether F can bind: below the largest speed the per-axis limits allow."""
-        return p.feed < float(np.linalg.norm(self.v))
-
-    def caps(self, p: Piece) -> tuple[float, float, float]:
-        d = p.direction
-        v = reference.axis_caps(d, self.v)
-        return (min(v, p.feed), reference.axis_caps(d, self.a), reference.axis_caps(d, self.j))
+def path_caps(p: Piece, lim: Limits) -> tuple[float, float, float]:
+    """The path speed, acceleration and jerk the axis limits (and F) allow along the chord."""
+    d = p.direction
+    v = reference.axis_caps(d, lim.vmax)
+    return (min(v, p.feed), reference.axis_caps(d, lim.amax), reference.axis_caps(d, lim.jmax))
 
 
-def rest_to_rest(p: Piece, n: int, lim: _Limits) -> PlannedPiece:
+def rest_to_rest(p: Piece, n: int, lim: Limits) -> PlannedPiece:
     """A move along the chord from rest to rest; its duration meets every limit exactly."""
     lam = np.concatenate([[0.0, 0.0], np.linspace(0.0, 1.0, n - 4), [1.0, 1.0]])
     ctrl = p.a + np.outer(lam, p.b - p.a)
     d1, d2, d3 = operators(n)
-    need = [np.max(np.abs(d1 @ ctrl) / lim.v), math.sqrt(np.max(np.abs(d2 @ ctrl) / lim.a)),
-            np.max(np.abs(d3 @ ctrl) / lim.j) ** (1 / 3)]
+    need = [np.max(np.abs(d1 @ ctrl) / lim.vmax), math.sqrt(np.max(np.abs(d2 @ ctrl) / lim.amax)),
+            np.max(np.abs(d3 @ ctrl) / lim.jmax) ** (1 / 3)]
     if math.isfinite(p.feed):
         need.append(np.max(np.linalg.norm(d1 @ ctrl, axis=1)) / p.feed)
     return PlannedPiece(ctrl, float(max(need)) * (1.0 + 1e-9))
 
 
-def _exact_ok(pp: PlannedPiece, p: Piece, lim: _Limits) -> bool:
+def _exact_ok(pp: PlannedPiece, p: Piece, lim: Limits) -> bool:
     """The hull guarantee checked with the true limits, the tube and the feed cap."""
     d1, d2, d3 = operators(len(pp.ctrl))
     T = pp.duration
     c = pp.ctrl
     tight = 1.0 + EXACT_SLACK
-    if np.any(np.abs(d1 @ c) > lim.v * T * tight) or np.any(np.abs(d2 @ c) > lim.a * T * T * tight):
+    if np.any(np.abs(d1 @ c) > lim.vmax * T * tight) or np.any(np.abs(d2 @ c) > lim.amax * T * T * tight):
         return False
-    if np.any(np.abs(d3 @ c) > lim.j * T ** 3 * tight):
+    if np.any(np.abs(d3 @ c) > lim.jmax * T ** 3 * tight):
         return False
     if math.isfinite(p.feed) and np.any(np.linalg.norm(d1 @ c, axis=1) > p.feed * T * tight):
         return False
@@ -173,25 +165,14 @@ def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
     return ((0.0, p.marks[0][1]),) + tuple((float(t), m[1]) for t, m in zip(taus, p.marks[1:]))
 
 
-def _leading_dwells(program: Program, start: np.ndarray) -> list[TrajectoryPiece]:
-    """G4 before the first move: held at the start point (later dwells follow their piece)."""
-    out = []
-    for item in program.items:
-        if isinstance(item, Segment):
-            break
-        if isinstance(item, Dwell) and item.seconds > 0:
-            out.append(TrajectoryPiece.dwell(start, item.seconds, item.line))
-    return out
-
-
 class _Horizon:
     def __init__(self, pieces: list[Piece], config: MachineConfig):
         self.pieces = pieces
         self.max_window = config.planner.max_window
-        self.lim = _Limits(config)
-        self.caps = [self.lim.caps(p) for p in pieces]
+        self.lim = config.limits.to_limits()
+        self.caps = [path_caps(p, self.lim) for p in pieces]
         # Control points grow with the length over which the jerk can reshape the motion.
-        self.scale = float(np.min(self.lim.v) * np.min(self.lim.a) / np.min(self.lim.j))
+        self.scale = float(np.min(self.lim.vmax) * np.min(self.lim.amax) / np.min(self.lim.jmax))
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
 
     def points(self, p: Piece, most: int) -> int:
@@ -287,18 +268,18 @@ def _shortest_alone(sol: list[PlannedPiece], t_low: float, attempt) -> list[Plan
 
 
 def plan_coupled(program: Program, config: MachineConfig,
-                 progress: Callable[[int, int], None] | None = None) -> PlanResult:
+                 progress: Progress | None = None) -> PlanResult:
     """Plan the whole program; every committed piece has passed the exact hull check.
 
     ``progress(done_pieces, total_pieces)``, if given, is called once per window."""
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
-    stats = PlanStats(pieces=len(pieces))
+    stats = CoupledStats(pieces=len(pieces))
     hz = _Horizon(pieces, config)
     state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
     if pieces:
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    out: list[TrajectoryPiece] = _leading_dwells(program, state.p)
+    out: list[TrajectoryPiece] = leading_dwells(program, state.p)
     tail: list[PlannedPiece] = []
     tighten = _Tightener()
     k = 0
@@ -316,7 +297,7 @@ def plan_coupled(program: Program, config: MachineConfig,
             t_ref[0] = t_safe[0]
         stops = [False] * len(win)
         chosen = None
-        feeds = tuple(hz.lim.feed_limits(p) for p in win)
+        feeds = tuple(feed_can_bind(p, hz.lim) for p in win)
         lp = window_lp(ns, feeds)
         fastest = t_ref.copy()
         fastest[1:2] *= TIGHTEN_FLOOR  # the tightener shortens piece 1 down to this
@@ -326,7 +307,7 @@ def plan_coupled(program: Program, config: MachineConfig,
         stats.windows += 1
 
         def attempt(durations):
-            args = (win, durations, state, (hz.lim.v, hz.lim.a, hz.lim.j), stops, geo)
+            args = (win, durations, state, tuple(hz.lim), stops, geo)
             stats.lp_solves += 1
             if relaxed is not None:
                 sol = relaxed.solve(*args)

@@ -30,7 +30,7 @@ from gcodetraj.errors import ConfigError, GcodetrajError, InfeasibleError, Sourc
 from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Program
 from gcodetraj.geometry.spline import Spline
-from gcodetraj.plan.coupled import PlanResult, PlanStats, _leading_dwells
+from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.exact_nlp import (
     X_MIN,
     grid_bounds,
@@ -46,9 +46,11 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 
 @dataclass
 class ExactStats(PlanStats):
-    """PlanStats plus the solver's own share: ``solve_s`` (IPOPT wall time), ``iterations``, and
-    ``reused``, the pieces that took the solution of an equal earlier piece (no solve)."""
+    """PlanStats plus the solver's own share: ``nlp_solves`` (IPOPT), ``solve_s`` (its wall
+    time), ``iterations``, and ``reused``, the pieces that took the solution of an equal
+    earlier piece (no solve). Each piece is a smooth chain between two rests."""
 
+    nlp_solves: int = 0
     solve_s: float = 0.0
     iterations: int = 0
     reused: int = 0
@@ -233,7 +235,7 @@ def _ipopt_hull(prob: _Problem, p: np.ndarray, stats: PlanStats) -> tuple[np.nda
     t0 = time.perf_counter()
     sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
     stats.solve_s += time.perf_counter() - t0
-    stats.lp_solves += 1
+    stats.nlp_solves += 1
     stats.iterations += int(solver.stats().get("iter_count", 0))
     x = np.asarray(sol["x"]).ravel()[:n + 3]
     if solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0):
@@ -262,7 +264,7 @@ def _solve_grid(prob: _Problem, stats: PlanStats) -> np.ndarray:
     t0 = time.perf_counter()
     sol = solver(x0=x0, p=_grid_params(prob), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats.solve_s += time.perf_counter() - t0
-    stats.lp_solves += 1
+    stats.nlp_solves += 1
     x = np.asarray(sol["x"]).ravel()
     stats.iterations += int(solver.stats().get("iter_count", 0))
     if not (solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0)):
@@ -272,10 +274,11 @@ def _solve_grid(prob: _Problem, stats: PlanStats) -> np.ndarray:
     return np.maximum(x, X_MIN) * prob.alpha_ref  # not certified: that is the point of the baseline
 
 
-def plan_exact(program: Program, config: MachineConfig, *, method: str = "hull",
-               n_spans: int | None = None, stop_every_block: bool = False) -> PlanResult:
+def plan_exact(program: Program, config: MachineConfig, progress: Progress | None = None, *,
+               method: str = "hull", n_spans: int | None = None, stop_every_block: bool = False) -> PlanResult:
     """Plan the programmed path exactly; every piece starts and ends at rest.
 
+    ``progress(done_chains, total_chains)``, if given, is called after each smooth chain.
     ``method``: "hull" (guaranteed limits, the product) or "grid" (the STOTG baseline).
     ``n_spans``: knot spans N of alpha per smooth piece (default: ``config.planner.exact_spans``,
     else from length and turning). ``stop_every_block``: every programmed block is its own
@@ -291,14 +294,15 @@ def plan_exact(program: Program, config: MachineConfig, *, method: str = "hull",
     chains = smooth_chains(program, stop_every_block)
     if not chains:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(program.file))
-    limits = config.limits.arrays()
+    limits = config.limits.to_limits()
     stats = ExactStats(pieces=len(chains))
     first = chains[0].subs[0]
-    out = _leading_dwells(program, first.seg.at(np.array([first.u0]))[0])
+    out = leading_dwells(program, first.seg.at(np.array([first.u0]))[0])
     solved: dict = {}  # shape_key -> (x, failure), for this program only
-    for chain in chains:
+    for done, chain in enumerate(chains, 1):
         out.extend(_plan_chain(chain, limits, method, n_spans, stats, program.file, solved))
-    stats.windows = len(chains)
+        if progress is not None:
+            progress(done, len(chains))
     stats.wall_s = time.perf_counter() - t_start
     return PlanResult(Trajectory(out), stats)
 

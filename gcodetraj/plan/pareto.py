@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gcodetraj.errors import GcodetrajError, InfeasibleError
+from gcodetraj.limits import Limits
 from gcodetraj.spline.bspline import (
     basis_matrix,
     bezier_pieces,
@@ -65,13 +66,6 @@ RESOLVE_TOL = 1e-6  # ... until the solution needs at most this much more time u
 MARK_GRID = 20001  # tau grid on which source-line marks are placed
 LINEAR_CUTS = 64  # u-ranges the linear baseline's whole-curve bounds are taken over
 SAFETY = 1.0 - 1e-9  # constraints aim a hair inside the limits
-
-
-@dataclass
-class Limits:
-    vmax: np.ndarray
-    amax: np.ndarray
-    jmax: np.ndarray
 
 
 @dataclass

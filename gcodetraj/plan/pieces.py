@@ -57,20 +57,6 @@ class Piece:
         return d
 
 
-def _tolerance(seg: Segment, opts: PlannerOptions) -> float:
-    if seg.kind == "rapid":
-        return opts.rapid_tolerance
-    if seg.control.mode is PathMode.EXACT_PATH:
-        return opts.exact_tolerance
-    p = seg.control.p
-    return opts.tolerance if p is None or p <= 0 else max(p, opts.exact_tolerance)
-
-
-def tolerance_of(opts: PlannerOptions):
-    """The tolerance each segment is held to (what verify checks)."""
-    return lambda seg: _tolerance(seg, opts)
-
-
 def _arc_bulge(seg: Segment, a, b, dev: float, tol: float):
     """For a chord of a circular arc in its plane: the side the arc bulges to, and the room there.
 
@@ -179,7 +165,7 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[Piece]:
         if isinstance(item, Segment):
             if item.length <= 1e-9:
                 continue
-            tol = _tolerance(item, opts)
+            tol = opts.tolerance_for(item)
             if pieces and prev is not None and not pieces[-1].stop_after:
                 corner = _tangent_jump(prev, item) > CORNER_ANGLE
                 exact = PathMode.EXACT_PATH in (prev.control.mode, item.control.mode)

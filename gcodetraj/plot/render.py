@@ -21,7 +21,7 @@ def _title(program_path: str, table, tolerance_mm: float) -> str:
 
 def _is_catch(program_path: str, table_path: str) -> bool:
     """A catch spec (.toml) or a joint table selects the catch figures; both must then be given."""
-    from gcodetraj.emit.joints_csv import FORMAT, is_joints_csv
+    from gcodetraj.catch.table import FORMAT, is_joints_csv
 
     spec = str(program_path).lower().endswith(".toml")
     if is_joints_csv(table_path) and not spec:
@@ -38,18 +38,16 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
     except ImportError:
         raise GcodetrajError("plot needs matplotlib: pip install 'gcodetraj[plot]'") from None
     matplotlib.use("Agg", force=True)
-    from gcodetraj.api import verification_limits
     from gcodetraj.emit.table_csv import read_csv
     from gcodetraj.emit.table_npz import read_npz
     from gcodetraj.gcode.load import load_program
-    from gcodetraj.plan.pieces import tolerance_of
     from gcodetraj.plot.kinematics import kinematics_figure
     from gcodetraj.plot.path import path_figure
 
     if fmt not in FORMATS:
         raise GcodetrajError(f"plot format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     if _is_catch(program_path, table_path):
-        from gcodetraj.plot.catch import render_catch_plots
+        from gcodetraj.catch.plot import render_catch_plots
 
         return render_catch_plots(program_path, table_path, outdir, fmt)
     program = load_program(program_path, start)
@@ -59,8 +57,8 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
     outdir = outdir or os.path.dirname(os.path.abspath(table_path))
     title = _title(program_path, table, config.planner.tolerance)
     stem = os.path.splitext(os.path.basename(table_path))[0]
-    figures = {"path": path_figure(program, table, tolerance_of(config.planner), title),
-               "motion": kinematics_figure(program, table, verification_limits(config), title)}
+    figures = {"path": path_figure(program, table, config.planner.tolerance_for, title),
+               "motion": kinematics_figure(program, table, config.limits.to_limits(), title)}
     from gcodetraj.plot.save import save_figures
 
     return save_figures(figures, outdir, stem, fmt)

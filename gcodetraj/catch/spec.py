@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-from gcodetraj.config import _first_message, read_toml
+from gcodetraj.config import validation_message, read_toml
 from gcodetraj.errors import ConfigError, SourceSpot
 
 JOINTS = ("1", "2", "3")
@@ -200,4 +200,4 @@ def parse_catch_spec(data: dict, source: str = "<catch spec>") -> CatchSpec:
     try:
         return CatchSpec.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(_first_message(e), SourceSpot(source)) from None
+        raise ConfigError(validation_message(e), SourceSpot(source)) from None

@@ -24,9 +24,9 @@ FK_TOLERANCE_M = 1e-6  # the table's x, y against the spec's links: a larger gap
 def render_catch_plots(spec_path: str, table_path: str, outdir: str | None, fmt: str) -> list[str]:
     """Draw (a) joint profiles and (b) arm poses of a joint table planned from the catch spec; returns the files."""
 
-    from gcodetraj.emit.joints_csv import read_joints_csv
+    from gcodetraj.catch.table import read_joints_csv
     from gcodetraj.emit.sample import TableFormatError
-    from gcodetraj.plan.catch_spec import load_catch_spec
+    from gcodetraj.catch.spec import load_catch_spec
 
     spec = load_catch_spec(spec_path)
     try:
@@ -51,7 +51,7 @@ def render_catch_plots(spec_path: str, table_path: str, outdir: str | None, fmt:
 
 def _check_match(spec, table, spec_path, table_path) -> None:
     """The table must come from this spec: same catch time, and its x, y the spec arm's FK of q."""
-    from gcodetraj.plan import arm3
+    from gcodetraj.catch import kinematics
 
     where = SourceSpot(str(table_path))
     if len(table) < 2:
@@ -65,7 +65,7 @@ def _check_match(spec, table, spec_path, table_path) -> None:
     if abs(t_c - spec.catch.time) > 1e-9 * max(1.0, spec.catch.time):
         raise GcodetrajError(f"the table was not planned from {spec_path}: its catch time is {t_c:g} s, "
                              f"the spec's {spec.catch.time:g} s", where)
-    gap = float(np.max(np.hypot(*(arm3.fk(spec.arm.links, table.q) - table.p).T)))
+    gap = float(np.max(np.hypot(*(kinematics.fk(spec.arm.links, table.q) - table.p).T)))
     if gap > FK_TOLERANCE_M:
         raise GcodetrajError(f"the table was not planned from {spec_path}: its x, y differ by up to {gap:.3g} m "
                              f"from the spec arm (links {list(spec.arm.links)} m) at its joint angles", where)

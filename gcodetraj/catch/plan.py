@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gcodetraj.errors import InfeasibleError, VerificationError
-from gcodetraj.plan import arm3
-from gcodetraj.plan.catch_spec import CatchSpec
+from gcodetraj.catch import kinematics
+from gcodetraj.catch.spec import CatchSpec
 from gcodetraj.spline.bspline import basis_matrix, bezier_pieces, derivative_operator
 
 DEGREE = 5
@@ -38,7 +38,7 @@ SINGULAR_SIN_Q2 = 1e-4  # |sin q2| below this: the arm is stretched or folded, J
 
 
 @dataclass(frozen=True)
-class Check:
+class ConstraintCheck:
     """One constraint at one t_d: ratio <= 1 holds."""
 
     name: str
@@ -49,7 +49,7 @@ class Check:
 @dataclass(frozen=True)
 class _Eval:
     t_d: float
-    checks: tuple[Check, ...]
+    checks: tuple[ConstraintCheck, ...]
     knots: np.ndarray | None = None
     ctrl: np.ndarray | None = None
     q_f: np.ndarray | None = None
@@ -60,7 +60,7 @@ class _Eval:
         return all(c.ratio <= 1.0 for c in self.checks)
 
     @property
-    def worst(self) -> Check:
+    def worst(self) -> ConstraintCheck:
         return max(self.checks, key=lambda c: c.ratio)
 
 
@@ -81,7 +81,7 @@ class CatchResult:
     q_f: np.ndarray
     p_f: np.ndarray
     active: str  # the constraint that stops a longer t_d
-    checks: tuple[Check, ...] = field(default=())
+    checks: tuple[ConstraintCheck, ...] = field(default=())
 
     @property
     def t_c(self) -> float:
@@ -113,7 +113,7 @@ class CatchResult:
         t = sample_times(self.duration, period)
         q, dq, ddq = self.at(t)
         links = self.spec.arm.links
-        cols = np.column_stack([q, dq, ddq, arm3.fk(links, q), arm3.fk_velocity(links, q, dq)])
+        cols = np.column_stack([q, dq, ddq, kinematics.fk(links, q), kinematics.fk_velocity(links, q, dq)])
         return t, cols
 
     def report(self, sampled_cols: np.ndarray | None = None) -> dict:
@@ -155,8 +155,8 @@ class CatchResult:
                     raise VerificationError(f"joint {j + 1} {name} {peak:.6g} exceeds its limit {lim:g}")
         q, dq, _ = self.at([self.t_c])
         links = self.spec.arm.links
-        miss = float(np.hypot(*(arm3.fk(links, q)[0] - self.spec.catch.position)))
-        vmiss = float(np.hypot(*(arm3.fk_velocity(links, q, dq)[0] - self.spec.catch.velocity)))
+        miss = float(np.hypot(*(kinematics.fk(links, q)[0] - self.spec.catch.position)))
+        vmiss = float(np.hypot(*(kinematics.fk_velocity(links, q, dq)[0] - self.spec.catch.velocity)))
         if miss > 1e-9 or vmiss > 1e-9:
             raise VerificationError(f"the arm misses the catch by {miss:.3g} m, {vmiss:.3g} m/s")
 
@@ -195,9 +195,9 @@ def catch_pose(spec: CatchSpec) -> CatchPose:
     q0 = np.array(spec.initial.q)
     if c.orientation is not None:
         phi = c.orientation
-        q = arm3.ik(links, p, phi, arm.elbow, near=q0)
+        q = kinematics.ik(links, p, phi, arm.elbow, near=q0)
         if q is None:
-            excess = arm3.reach_excess(links, p, phi)
+            excess = kinematics.reach_excess(links, p, phi)
             raise InfeasibleError(
                 f"catch point ({p[0]:g}, {p[1]:g}) m with orientation {phi:g} rad is out of reach: "
                 f"the wrist point misses the reach of links 1-2 by {excess:.4g} m")
@@ -206,7 +206,7 @@ def catch_pose(spec: CatchSpec) -> CatchPose:
     if abs(math.sin(q[1])) < SINGULAR_SIN_Q2:
         raise InfeasibleError(f"catch pose is singular (q2 = {q[1]:.6g} rad, elbow straight or folded): "
                               "the catch velocity cannot be mapped to joint velocities; give another catch.orientation")
-    dq = np.linalg.solve(arm3.jacobian(links, q), np.array([*c.velocity, 0.0]))
+    dq = np.linalg.solve(kinematics.jacobian(links, q), np.array([*c.velocity, 0.0]))
     return CatchPose(float(phi), q, dq)
 
 
@@ -223,10 +223,10 @@ def _least_motion(spec: CatchSpec, p, q0) -> tuple[float, np.ndarray]:
     phis = np.linspace(-math.pi, math.pi, 721)[:-1]
 
     def cost(phi):
-        q = arm3.ik(links, p, phi, elbow, near=q0)
+        q = kinematics.ik(links, p, phi, elbow, near=q0)
         if q is None or abs(math.sin(q[1])) < SINGULAR_SIN_Q2:
             return math.inf
-        dq = np.linalg.solve(arm3.jacobian(links, q), v)
+        dq = np.linalg.solve(kinematics.jacobian(links, q), v)
         return float(np.sum(((q - q0) / (vmax * spec.catch.time)) ** 2 + (dq / vmax) ** 2))
 
     costs = np.array([cost(phi) for phi in phis])
@@ -240,7 +240,7 @@ def _least_motion(spec: CatchSpec, p, q0) -> tuple[float, np.ndarray]:
     best = minimize_scalar(cost, bounds=(phis[k] - step, phis[k] + step), method="bounded",
                            options={"xatol": 1e-10})
     phi = float(best.x) if best.fun <= costs[k] else float(phis[k])
-    return phi, arm3.ik(links, p, phi, elbow, near=q0)
+    return phi, kinematics.ik(links, p, phi, elbow, near=q0)
 
 
 def workspace_time(spec: CatchSpec) -> tuple[float, str]:
@@ -263,12 +263,12 @@ def _evaluate(spec: CatchSpec, pose: CatchPose, t_d: float) -> _Eval:
     for (lo, hi), axis in box:
         v = p_f[0 if axis == "x" else 1]
         excess = max(lo - v, v - hi)
-        checks.append(Check(f"workspace {axis}", 1.0 + excess / (hi - lo),
+        checks.append(ConstraintCheck(f"workspace {axis}", 1.0 + excess / (hi - lo),
                             f"final {axis} = {v:.6g} m outside [{lo:g}, {hi:g}] m"))
-    q_f = arm3.ik(arm.links, p_f, pose.phi, arm.elbow, near=pose.q)
+    q_f = kinematics.ik(arm.links, p_f, pose.phi, arm.elbow, near=pose.q)
     if q_f is None:
-        excess = arm3.reach_excess(arm.links, p_f, pose.phi)
-        checks.append(Check("reach", 1.0 + excess / sum(arm.links),
+        excess = kinematics.reach_excess(arm.links, p_f, pose.phi)
+        checks.append(ConstraintCheck("reach", 1.0 + excess / sum(arm.links),
                             f"final point ({p_f[0]:.4g}, {p_f[1]:.4g}) m is out of reach by {excess:.4g} m"))
         return _Eval(t_d, tuple(checks), p_f=p_f)
     T = c.time + t_d
@@ -277,15 +277,15 @@ def _evaluate(spec: CatchSpec, pose: CatchPose, t_d: float) -> _Eval:
     ctrl = _solve_ctrl(spec, pose, knots, tau2, T, q_f)
     vb, ab = _hull(knots, ctrl, T)
     for j in range(3):
-        checks.append(Check(f"joint {j + 1} velocity", vb[j] / arm.vmax[j],
+        checks.append(ConstraintCheck(f"joint {j + 1} velocity", vb[j] / arm.vmax[j],
                             f"joint {j + 1} velocity bound {vb[j]:.4g} rad/s vs limit {arm.vmax[j]:g} rad/s"))
-        checks.append(Check(f"joint {j + 1} acceleration", ab[j] / arm.amax[j],
+        checks.append(ConstraintCheck(f"joint {j + 1} acceleration", ab[j] / arm.amax[j],
                             f"joint {j + 1} acceleration bound {ab[j]:.4g} rad/s^2 vs limit {arm.amax[j]:g} rad/s^2"))
     if arm.q_min is not None:
         for j in range(3):
             lo, hi = arm.q_min[j], arm.q_max[j]
             excess = max(lo - ctrl[:, j].min(), ctrl[:, j].max() - hi)
-            checks.append(Check(f"joint {j + 1} range", 1.0 + excess / (hi - lo),
+            checks.append(ConstraintCheck(f"joint {j + 1} range", 1.0 + excess / (hi - lo),
                                 f"joint {j + 1} spans [{ctrl[:, j].min():.4g}, {ctrl[:, j].max():.4g}] rad "
                                 f"(hull) vs range [{lo:g}, {hi:g}] rad"))
     return _Eval(t_d, tuple(checks), knots, ctrl, q_f, p_f)

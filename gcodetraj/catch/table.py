@@ -20,7 +20,7 @@ import numpy as np
 
 from gcodetraj.emit.atomic import atomic_write
 from gcodetraj.emit.sample import TableFormatError
-from gcodetraj.emit.table_csv import _meta_text, format_numbers, raise_bad_row, read_comment_header, read_lines
+from gcodetraj.emit.table_csv import meta_text, format_numbers, raise_bad_row, read_comment_header, read_lines
 from gcodetraj.errors import SourceSpot
 
 FORMAT = "gcodetraj-joints-1"
@@ -95,7 +95,7 @@ def write_joints_csv(t, columns, meta: dict, path) -> None:
         raise ValueError(f"table meta lacks {missing}")
     fixed = {"format": FORMAT, "units": "rad, m"}
     keys = list(FIRST_KEYS) + sorted(k for k in meta if k not in FIRST_KEYS)
-    header = [f"# {k}: {_meta_text(fixed[k] if k in fixed else meta[k])}\n" for k in keys]
+    header = [f"# {k}: {meta_text(fixed[k] if k in fixed else meta[k])}\n" for k in keys]
     row = ",".join(["%s"] * len(COLUMNS)) + "\n"
     with atomic_write(path) as f:
         f.writelines(header)

@@ -1,0 +1,97 @@
+"""What the commands share: the error wrapper, the limit options and the machine configuration.
+
+Exit codes: 0 ok, 1 bad input or a failed check, 2 usage. Heavy modules (casadi, the planner)
+are imported inside the commands that need them, so that check and parse start fast.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+
+import click
+
+from gcodetraj.errors import GcodetrajError
+
+DEFAULTS_HELP = (
+    "Defaults: vmax 80, amax 500, jmax 10000 per axis (mm/s, mm/s^2, mm/s^3), tolerance 0.2 mm, "
+    "rapid tolerance 0.5 mm, servo period 0.001 s. A machine file (TOML) sets them; flags override it."
+)
+
+
+def reported(fn):
+    """Run a command; a GcodetrajError becomes its message on stderr and exit code 1."""
+
+    @functools.wraps(fn)
+    def run(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except GcodetrajError as e:
+            click.echo(str(e), err=True)
+            sys.exit(e.exit_code)
+        except click.ClickException:  # usage errors: click prints them, exit code 2
+            raise
+        except BrokenPipeError:  # the reader went away (| head): nothing left to say
+            sys.stderr.close()
+            os._exit(0)
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        except Exception as e:  # a bug of ours: say so plainly, no traceback
+            if os.environ.get("GCODETRAJ_DEBUG"):
+                raise
+            click.echo(f"internal error: {type(e).__name__}: {e} (set GCODETRAJ_DEBUG=1 for a traceback)", err=True)
+            sys.exit(1)
+
+    return run
+
+
+def triple(ctx, param, value):
+    """A click callback: "V" or "VX,VY,VZ" as three floats."""
+    if value is None:
+        return None
+    try:
+        parts = [float(v) for v in value.split(",")]
+    except ValueError:
+        raise click.BadParameter(f"expected a number or X,Y,Z numbers, got {value!r}") from None
+    if len(parts) not in (1, 3):
+        raise click.BadParameter(f"expected 1 or 3 comma-separated numbers, got {len(parts)}")
+    return parts if len(parts) == 3 else parts * 3
+
+
+def start_point(ctx, param, value):
+    """A click callback: the machine position at program start, "X,Y,Z"."""
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    parts = triple(ctx, param, value)
+    if len(value.split(",")) != 3:
+        raise click.BadParameter("expected X,Y,Z")
+    return tuple(parts)
+
+
+start_option = click.option("--start", callback=start_point,
+                            help="Machine position at program start, X,Y,Z in mm (default 0,0,0).")
+
+limit_options = [
+    click.option("--machine", "machine", type=click.Path(dir_okay=False), help="Machine file (TOML)."),
+    click.option("--vmax", callback=triple, help="Velocity limit, mm/s: V or VX,VY,VZ."),
+    click.option("--amax", callback=triple, help="Acceleration limit, mm/s^2: A or AX,AY,AZ."),
+    click.option("--jmax", callback=triple, help="Jerk limit, mm/s^3: J or JX,JY,JZ."),
+    click.option("--tol", type=float, help="Default blending tolerance, mm (G64 P overrides it per block)."),
+    start_option,
+]
+
+
+def with_limits(fn):
+    for opt in reversed(limit_options):
+        fn = opt(fn)
+    return fn
+
+
+def machine_config(machine, vmax, amax, jmax, tol, period=None, spans=None):
+    """The machine file (or the defaults) with the flags that were given laid over it."""
+    from gcodetraj.config import load_machine
+
+    return load_machine(machine, {"limits": {"vmax": vmax, "amax": amax, "jmax": jmax},
+                                  "planner": {"tolerance": tol, "period": period, "exact_spans": spans}})

@@ -1,0 +1,22 @@
+"""`gcodetraj verify PROGRAM TABLE`: the independent dense check of a table."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from gcodetraj.cli.common import machine_config, reported, with_limits
+
+
+@click.command(help="Check TABLE against PROGRAM and the limits, from the table's numbers alone.")
+@click.argument("program", type=click.Path())
+@click.argument("table", type=click.Path())
+@with_limits
+@reported
+def verify(program, table, machine, vmax, amax, jmax, tol, start):
+    from gcodetraj.api import verify_program
+
+    result = verify_program(program, table, machine_config(machine, vmax, amax, jmax, tol), start)
+    click.echo(result.summary())
+    sys.exit(0 if result.ok else 1)
