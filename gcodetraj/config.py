@@ -7,8 +7,10 @@ accepted range.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +28,7 @@ RANGES = {
     "amax": (0.0, 1e7, "mm/s^2"),
     "jmax": (0.0, 1e10, "mm/s^3"),
 }
+EXAMPLES = {"vmax": (80, 40), "amax": (500, 250), "jmax": (10000, 5000)}  # for messages: all axes, z alone
 PERIOD_RANGE = (1e-5, 0.1)  # s: 10 us .. 100 ms
 # Below this the solver's feasibility tolerance and float rounding of mm coordinates swamp it.
 MIN_TOLERANCE = 1e-6  # mm
@@ -33,14 +36,25 @@ MAX_TOLERANCE = 100.0  # mm
 EXACT_SPANS_RANGE = (4, 400)  # knot spans N of alpha per smooth piece in exact mode
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _axis_triple(name: str, value) -> tuple[float, float, float]:
     low, high, unit = RANGES[name]
-    if isinstance(value, (int, float)):
+    if _is_number(value):
         value = [value] * 3
+    # A quoted number is a string, not a list of its characters.
+    if not isinstance(value, (list, tuple)):
+        same, z = EXAMPLES[name]
+        raise ValueError(f"{name} = {value!r} is not a number: expected a number ({name} = {same}) or "
+                         f"three numbers for x, y, z ({name} = [{same}, {same}, {z}]), without quotes")
     values = list(value)
     if len(values) != 3:
         raise ValueError(f"{name} needs 1 or 3 values (x, y, z), got {len(values)}")
     for axis, v in zip(AXES, values):
+        if not _is_number(v):
+            raise ValueError(f"{name}[{axis}] = {v!r} is not a number: write it without quotes")
         v = float(v)
         if not (math.isfinite(v) and low < v <= high):
             raise ValueError(
@@ -49,10 +63,14 @@ def _axis_triple(name: str, value) -> tuple[float, float, float]:
     return tuple(float(v) for v in values)
 
 
+# strict: a TOML string is never read as a number (amax = "555" is an error, not 555 or [5, 5, 5]).
+STRICT = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
 class LimitsSection(BaseModel):
     """``[limits]``: per-axis kinematic limits of the feed drives."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
     vmax: tuple[float, float, float] = (80.0, 80.0, 80.0)
     amax: tuple[float, float, float] = (500.0, 500.0, 500.0)
@@ -70,7 +88,7 @@ class LimitsSection(BaseModel):
 class PlannerOptions(BaseModel):
     """``[planner]``: how the planner and the emitter work, and the tolerance policy."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
     period: float = 0.001  # servo period, s
     tolerance: float = 0.2  # default G64 blending tolerance in force before any G64 P, mm
@@ -149,16 +167,40 @@ class PlannerOptions(BaseModel):
 
 
 class MachineConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = STRICT
 
     limits: LimitsSection = LimitsSection()
     planner: PlannerOptions = PlannerOptions()
 
 
-def validation_message(err: ValidationError) -> str:
-    """The first pydantic error as "section.key: what is wrong"."""
+def _field_names(model: type[BaseModel] | None, loc: tuple) -> list[str]:
+    """The keys a model accepts at ``loc`` (a path of field names), [] where that is not a model."""
+    for part in loc:
+        field = model.model_fields.get(str(part)) if model is not None else None
+        if field is None:
+            return []
+        kinds = typing.get_args(field.annotation) or (field.annotation,)
+        model = next((k for k in kinds if isinstance(k, type) and issubclass(k, BaseModel)), None)
+    return list(model.model_fields) if model is not None else []
+
+
+def validation_message(err: ValidationError, model: type[BaseModel] | None = None) -> str:
+    """The first pydantic error as "section.key: what is wrong", with the nearest accepted key
+    for a misspelt one (``model``: the schema, to know the keys)."""
     e = err.errors()[0]
-    where = ".".join(str(p) for p in e["loc"])
+    loc = tuple(e["loc"])
+    where = ".".join(str(p) for p in loc)
+    if e["type"] == "extra_forbidden":
+        known = _field_names(model, loc[:-1])
+        near = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.6)
+        hint = (f": did you mean {near[0]!r}?" if near else
+                f": expected one of {', '.join(known)}" if known else "")
+        return f"{where}: unknown key{hint}"
+    if e["type"] in ("float_type", "int_type", "bool_type", "string_type", "tuple_type"):
+        expected = {"float_type": "a number", "int_type": "a whole number", "bool_type": "true or false",
+                    "string_type": "a string", "tuple_type": "a list"}[e["type"]]
+        return f"{where} = {e['input']!r}: expected {expected}" + (
+            " (without quotes)" if isinstance(e["input"], str) else "")
     msg = e["msg"].removeprefix("Value error, ")
     return f"{where}: {msg}" if where and where not in msg else msg
 
@@ -223,4 +265,4 @@ def load_machine(path: str | None, overrides: dict | None = None) -> MachineConf
             spot = SourceSpot("<command line>")
         else:
             spot = _locate(path, loc, at_key=first["type"] == "extra_forbidden")
-        raise ConfigError(validation_message(e), spot) from None
+        raise ConfigError(validation_message(e, MachineConfig), spot) from None

@@ -200,4 +200,4 @@ def parse_catch_spec(data: dict, source: str = "<catch spec>") -> CatchSpec:
     try:
         return CatchSpec.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(validation_message(e), SourceSpot(source)) from None
+        raise ConfigError(validation_message(e, CatchSpec), SourceSpot(source)) from None

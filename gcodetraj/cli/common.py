@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import sys
 
 import click
@@ -20,13 +21,50 @@ DEFAULTS_HELP = (
 )
 
 
+# CasADi's solvers catch a KeyboardInterrupt raised inside them and carry on, so after SIGINT or
+# SIGTERM the interrupt is raised again every RERAISE_S seconds until it leaves the solver and
+# unwinds the command (atomic writes then remove their temporary files).
+RERAISE_S = 0.1
+EXIT_ON_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+_received: list[int] = []
+
+
+def _interrupt(signum, frame):
+    _received.append(signum)
+    signal.setitimer(signal.ITIMER_REAL, RERAISE_S, RERAISE_S)
+    raise KeyboardInterrupt
+
+
+def _reraise(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _install_signal_handlers() -> None:
+    """Only where Python's defaults are in force: a signal a shell ignores (a background job's
+    SIGINT) stays ignored, and a host application or test runner keeps its own handlers."""
+    if os.name != "posix":
+        return
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    ours = [s for s, default in defaults.items() if signal.getsignal(s) is default]
+    for signum in ours:
+        signal.signal(signum, _interrupt)
+    if ours:
+        signal.signal(signal.SIGALRM, _reraise)
+
+
 def reported(fn):
-    """Run a command; a GcodetrajError becomes its message on stderr and exit code 1."""
+    """Run a command; a GcodetrajError becomes its message on stderr and exit code 1; SIGINT and
+    SIGTERM stop it, leaving no output, with exit code 130 and 143."""
 
     @functools.wraps(fn)
     def run(*args, **kwargs):
+        _install_signal_handlers()
         try:
             return fn(*args, **kwargs)
+        except KeyboardInterrupt:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            click.echo("interrupted", err=True)
+            sys.exit(EXIT_ON_SIGNAL[_received[-1]] if _received else 130)
         except GcodetrajError as e:
             click.echo(str(e), err=True)
             sys.exit(e.exit_code)
@@ -35,9 +73,6 @@ def reported(fn):
         except BrokenPipeError:  # the reader went away (| head): nothing left to say
             sys.stderr.close()
             os._exit(0)
-        except KeyboardInterrupt:
-            click.echo("interrupted", err=True)
-            sys.exit(130)
         except Exception as e:  # a bug of ours: say so plainly, no traceback
             if os.environ.get("GCODETRAJ_DEBUG"):
                 raise
