@@ -40,13 +40,15 @@ from gcodetraj.geometry.spline import Spline  # noqa: E402
 from gcodetraj.plan.pareto import ReparamPiece  # noqa: E402
 
 DENSE = 200_001
-# study: (program, limits v a j, t_max, [(label, extra flags)], thesis text)
+# study: (program, limits v a j, t_max, [(label, extra flags)], thesis text). The G1 chains are the
+# thesis's via-points, the design intent: the tables follow the fitted curve (--path fit).
 STUDIES = {
-    "sshape": ("samples/sshape.ngc", (80, 500, 20000), 6.0, [("bspline", []), ("linear", ["--reparam", "linear"])],
+    "sshape": ("samples/sshape.ngc", (80, 500, 20000), 6.0,
+               [("bspline", ["--path", "fit"]), ("linear", ["--reparam", "linear", "--path", "fit"])],
                "thesis: knee t_f 3.63 s at omega* 0.51 (60% of t_max); linear knee ~3% slower, J of the B-spline "
                "knee ~75% below the linear one's"),
     "gemini": ("samples/gemini.ngc", (150, 1000, 30000), 8.0,
-               [("bspline", ["--fit", "approximate", "--fit-points", "12"])],
+               [("bspline", ["--fit", "approximate", "--fit-points", "12", "--path", "fit"])],
                "thesis: knee t_f 4.52 s at omega* 0.52; fit total squared error [123.34, 8.17] mm^2"),
     "trident": ("tests/fixtures/pareto_trident.ngc", (80, 500, 10000), None, [("bspline", [])], "no thesis figure"),
 }

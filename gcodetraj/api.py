@@ -158,7 +158,8 @@ def verify_program(program_path: str, table_path: str, config: MachineConfig, st
 
     program = load_program(program_path, start)
     table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
-    return verify_table(table, program, config.limits.to_limits(), config.planner.tolerance_for)
+    return verify_table(table, _checked_path(program, program_path, table), config.limits.to_limits(),
+                        config.planner.tolerance_for)
 
 
 def _require_pass(check, what: str, path: str) -> None:
@@ -192,28 +193,62 @@ class ParetoRun:
                        f"{r.stats['wall_time_s']:.1f} s")
 
 
+PARETO_PATHS = ("moves", "fit")  # what a G1 chain's table follows, and is checked against
+
+
 def pareto_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0), *, fit: str = "interpolate",
                    fit_points: int | None = None, reparam: str = "bspline", t_max: float | None = None,
-                   omega: float | None = None, n_ctrl: int = 16, p_limit: float = 0.01) -> ParetoRun:
+                   omega: float | None = None, n_ctrl: int = 16, p_limit: float = 0.01,
+                   follow: str = "moves", progress: Callable[[int, int], None] | None = None) -> ParetoRun:
     """The time-jerk Pareto front along one smooth curve (a G5.2 block, or a fitted G1 chain),
-    and the knee (or ``omega``'s point) as a densely checked table."""
+    and the knee (or ``omega``'s point) as a densely checked table.
+
+    ``follow`` (G1 chains): "moves", the programmed moves are the path, so the fitted curve must
+    stay within their tolerance (refused before planning otherwise); "fit", the via-points are
+    the design intent, the table follows the fitted curve, records so, and is checked against it
+    (as ``verify_program`` does for such a table)."""
     from gcodetraj.emit.sample import sample
     from gcodetraj.gcode.load import load_program
     from gcodetraj.plan.pareto import plan_pareto
-    from gcodetraj.plan.pareto_path import pareto_curve
+    from gcodetraj.plan.pareto_path import pareto_curve, require_within_tolerance
     from gcodetraj.verify import verify_table
 
+    if follow not in PARETO_PATHS:
+        raise GcodetrajError(f"unknown path {follow!r}: expected one of {', '.join(PARETO_PATHS)}")
     program = load_program(path, start)
     curve = pareto_curve(program, path, fit, fit_points, end_rest=reparam == "linear")
+    if curve.fit and follow == "moves":
+        require_within_tolerance(curve, program, path, config.planner.tolerance_for)
     limits = config.limits.to_limits()
-    result = plan_pareto(curve.seg, limits, t_max, omega, n_ctrl, p_limit, reparam)
+    result = plan_pareto(curve.seg, limits, t_max, omega, n_ctrl, p_limit, reparam, progress)
     table = sample(result.trajectory(curve.u_marks), config.planner.period, os.path.basename(path))
-    check = verify_table(table, curve.program, limits, config.planner.tolerance_for)
+    checked_against = curve.program if curve.fit and follow == "fit" else program
+    check = verify_table(table, checked_against, limits, config.planner.tolerance_for)
     _require_pass(check, "the chosen point's table", path)
     chosen = result.chosen
     table.meta.update({"mode": "pareto" if reparam == "bspline" else "pareto-linear", "omega": chosen.omega,
                        "knee": chosen is result.knee, "tolerance_mm": config.planner.tolerance})
+    if curve.fit:
+        table.meta.update({"path": follow, "fit": fit, "fit_points": len(curve.fit["control_points"]),
+                           "fit_end_rest": curve.fit["end_rest"],
+                           "fit_deviation_mm": curve.fit["max_deviation_mm"]})
     return ParetoRun(result, table, check, _pareto_report(path, config, result, table, check, curve.fit), curve.fit)
+
+
+def _checked_path(program: Program, program_path: str, table) -> Program:
+    """What a table is checked against: the program, or for a pareto table that follows its
+    fitted curve (``path: fit`` in its header) that same curve, fitted again from the program."""
+    if table.meta.get("path") != "fit":
+        return program
+    from gcodetraj.plan.pareto_path import pareto_curve
+
+    try:
+        n_fit = int(table.meta["fit_points"]) if table.meta.get("fit") == "approximate" else None
+        end_rest = str(table.meta.get("fit_end_rest")) == "True"
+        return pareto_curve(program, program_path, str(table.meta["fit"]), n_fit, end_rest).program
+    except (KeyError, ValueError):
+        raise GcodetrajError("the table says it follows a fitted curve (path: fit) but its header lacks "
+                             "fit, fit_points or fit_end_rest", SourceSpot(program_path)) from None
 
 
 def _pareto_report(path, config, result, table, check, fit) -> dict:

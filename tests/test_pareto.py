@@ -101,7 +101,8 @@ def test_two_lines_are_a_clean_error(tmp_path):
 
 SSHAPE = Path(__file__).resolve().parents[1] / "samples" / "sshape.ngc"
 S_LIMITS = ["--vmax", "80", "--amax", "500", "--jmax", "20000"]
-S_FAST = [*S_LIMITS, "--tmax", "6", "--ctrl", "12", "--plimit", "0.05"]  # fewer points than the bench, same path
+# fewer points than the bench, same path; the S-shape's via-points are its design intent
+S_FAST = [*S_LIMITS, "--tmax", "6", "--ctrl", "12", "--plimit", "0.05", "--path", "fit"]
 
 
 def _pareto(out: Path, name: str, *flags) -> dict:
@@ -138,17 +139,50 @@ def _verify(program, table, tol) -> tuple[int, str]:
 
 
 @pytest.mark.parametrize("mode", ["bspline", "linear"])
-def test_fitted_knee_passes_verify_within_the_fit_deviation_and_rests(sshape, mode):
+def test_fitted_knee_passes_verify_as_recorded_and_rests(sshape, mode, tmp_path):
+    """A --path fit table says so in its header, and verify checks it against the fitted curve
+    (the default tolerance passes); without that line it is judged against the G1 moves, which
+    the curve leaves by the fit's deviation, and fails."""
     run = sshape[mode]
     dev = run["report"]["fit"]["max_deviation_mm"]
-    code, out = _verify(SSHAPE, run["knee"], dev * 1.01 + 1e-3)
+    text = run["knee"].read_text()
+    assert "# path: fit\n" in text
+    code, out = _verify(SSHAPE, run["knee"], 0.2)
     assert code == 0, out
-    code, out = _verify(SSHAPE, run["knee"], 0.5 * dev)  # the fitted curve leaves a tighter band
-    assert code == 1 and "contour" in out
+    bare = tmp_path / "bare.csv"
+    bare.write_text(text.replace("# path: fit\n", ""))
+    code, out = _verify(SSHAPE, bare, 0.5 * dev)
+    assert code == 1 and "FAIL contour" in out
     table = read_csv(run["knee"])
     for row in (0, -1):
         assert np.all(np.abs(table.v[row]) <= 1e-9) and np.all(np.abs(table.a[row]) <= 1e-9)
     assert np.allclose(table.p[0], 0.0, atol=1e-9) and np.allclose(table.p[-1], [0, 120, 0], atol=1e-9)
+
+
+def test_a_chain_the_fit_leaves_is_refused_unless_the_fit_is_the_path(tmp_path):
+    """By default the G1 moves are the path: a fit 2.5 mm off them is refused before planning,
+    naming the move and the way out; nothing is written."""
+    res = CliRunner().invoke(main, ["pareto", str(SSHAPE), *S_LIMITS, "-o", str(tmp_path / "k.csv"),
+                                    "--front", str(tmp_path / "f.csv")])
+    assert res.exit_code == 1, res.output
+    assert "sshape.ngc:11:1: error: the curve fitted through the via-points is 2.465 mm from the G1 moves" in res.output
+    assert "--path fit" in res.output and not list(tmp_path.iterdir())
+
+
+def test_a_chain_the_fit_follows_within_tolerance_plans_along_the_moves(tmp_path):
+    """Dense via-points on a gentle arc: the fit stays within 0.2 mm of the moves, the table
+    passes verify against the program itself, and records path: moves."""
+    angles = np.linspace(0.0, 0.5 * np.pi, 13)
+    pts = [(40 * np.sin(a), 40 * (1 - np.cos(a))) for a in angles[1:]]
+    prog = tmp_path / "arc.ngc"
+    prog.write_text("G21 G90 F3000\n" + "".join(f"G1 X{x:.4f} Y{y:.4f}\n" for x, y in pts) + "M2\n")
+    knee = tmp_path / "k.csv"
+    res = CliRunner().invoke(main, ["pareto", str(prog), *S_LIMITS, "--ctrl", "12", "--plimit", "0.05",
+                                    "-o", str(knee), "--front", str(tmp_path / "f.csv")])
+    assert res.exit_code == 0, res.output
+    assert "# path: moves\n" in knee.read_text()
+    code, out = _verify(prog, knee, 0.2)
+    assert code == 0, out
 
 
 def test_a_faster_copy_of_the_knee_fails_verify(sshape, tmp_path):

@@ -35,6 +35,11 @@ from gcodetraj.cli.common import machine_config, reported, with_limits
 @click.option("--reparam", type=click.Choice(["bspline", "linear"]), default="bspline", show_default=True,
               help="u(t): the B-spline of this mode, or the baseline u = lambda t (thesis (3.35)-(3.36)) along the "
                    "via-points refitted with s' = s'' = 0 at both ends (G1 chains only; for comparison).")
+@click.option("--path", "follow", type=click.Choice(["moves", "fit"]), default="moves", show_default=True,
+              help="G1 chain: moves = the programmed moves are the path, so the fitted curve must stay within "
+                   "their tolerance (refused otherwise); fit = the via-points are the design intent: the table "
+                   "follows the fitted curve, records it, and verify checks it against that curve.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 @click.option("--period", type=float, help="Servo period, s (default 0.001).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write a JSON report here.")
 @click.option("--plot", "plot_dir", type=click.Path(file_okay=False),
@@ -43,8 +48,9 @@ from gcodetraj.cli.common import machine_config, reported, with_limits
               help="With --plot: a front CSV (e.g. from --reparam linear) drawn beside this one.")
 @reported
 def pareto(program, output, front_path, omega, machine, vmax, amax, jmax, tol, start, tmax, n_ctrl, plimit,
-           fit, fit_points, reparam, period, report_path, plot_dir, baseline_front):
+           fit, fit_points, reparam, follow, quiet, period, report_path, plot_dir, baseline_front):
     from gcodetraj.api import pareto_program, write_pareto_outputs
+    from gcodetraj.progress import progress_bar, wanted
 
     if fit_points is not None and fit != "approximate":
         raise click.UsageError("--fit-points sets the control points of --fit approximate")
@@ -55,11 +61,13 @@ def pareto(program, output, front_path, omega, machine, vmax, amax, jmax, tol, s
         from gcodetraj.plot.front import front_figure, read_front
 
         baseline = read_front(baseline_front) if baseline_front else None
-    run = pareto_program(program, config, start, fit=fit, fit_points=fit_points, reparam=reparam, t_max=tmax,
-                         omega=omega, n_ctrl=n_ctrl, p_limit=plimit)
+    with progress_bar(os.path.basename(program), "intervals", wanted(quiet)) as tick:
+        run = pareto_program(program, config, start, fit=fit, fit_points=fit_points, reparam=reparam, t_max=tmax,
+                             omega=omega, n_ctrl=n_ctrl, p_limit=plimit, follow=follow, progress=tick)
     stem = os.path.splitext(program)[0]
     figures = ({"pareto": front_figure(run.result, os.path.basename(program), baseline, baseline_front)}
                if plot_dir else None)
     write_pareto_outputs(run, output or stem + "-knee.csv", front_path or stem + "-front.csv", report_path,
                          figures, plot_dir)
-    click.echo(run.summary(), err=True)
+    if not quiet:
+        click.echo(run.summary(), err=True)

@@ -304,7 +304,7 @@ class _Problem:
         return ParetoPoint(omega, T, self.exact_J(c, T), c, T / T_solver, status)
 
 
-def _front(a1, a2, at, utopia, nadir, p_limit):
+def _front(a1, a2, at, utopia, nadir, p_limit, progress=None):
     """Divide and conquer between the anchors; ``at(omega, warm)`` solves one point. Returns (points, failed)."""
 
     def significant(new, old):
@@ -312,7 +312,11 @@ def _front(a1, a2, at, utopia, nadir, p_limit):
         return min(abs(a[0] - b[0]), abs(a[1] - b[1])) >= p_limit
 
     points, failed, todo = [a1, a2], [], [(a1, a2, 1)]
+    done = 0
     while todo:
+        if progress is not None:
+            progress(done, done + len(todo))
+        done += 1
         lo, hi, depth = todo.pop()
         om = 0.5 * (lo.omega + hi.omega)
         tries = []
@@ -328,6 +332,8 @@ def _front(a1, a2, at, utopia, nadir, p_limit):
             points.append(new)
             if depth < MAX_DEPTH:
                 todo += [(lo, new, depth + 1), (new, hi, depth + 1)]
+    if progress is not None:
+        progress(done, done)
     return points, failed
 
 
@@ -350,12 +356,16 @@ def _finish(seg, points, at, omega, t_max, bounds, stats) -> ParetoResult:
 
 
 def plan_pareto(seg, limits: Limits, t_max: float | None = None, omega: float | None = None,
-                n_ctrl: int = N_CTRL, p_limit: float = P_LIMIT, reparam: str = "bspline") -> ParetoResult:
-    """The front, its knee, and the chosen point (``omega`` if given, else the knee)."""
+                n_ctrl: int = N_CTRL, p_limit: float = P_LIMIT, reparam: str = "bspline",
+                progress=None) -> ParetoResult:
+    """The front, its knee, and the chosen point (``omega`` if given, else the knee).
+
+    ``progress(done, total)``, if given, counts the front's intervals: those bisected so far
+    against those plus the ones still waiting (the total grows as the front is refined)."""
     import time
 
     if reparam == "linear":
-        return _plan_linear(seg, limits, t_max, omega, p_limit)
+        return _plan_linear(seg, limits, t_max, omega, p_limit, progress)
     t0 = time.perf_counter()
     prob = _Problem(seg, limits, n_ctrl)
     c0 = np.clip(_greville(n_ctrl), 0.0, 1.0)
@@ -382,7 +392,7 @@ def plan_pareto(seg, limits: Limits, t_max: float | None = None, omega: float | 
         return prob.solve(warm, [0.0, 1.0, utopia[0], nadir[0], utopia[1], nadir[1], 2.0 * om - 1.0],
                           t_max, True, om)
 
-    points, failed = _front(a1, a2, at, utopia, nadir, p_limit)
+    points, failed = _front(a1, a2, at, utopia, nadir, p_limit, progress)
     stats = {"reparam": "bspline", "utopia": utopia, "nadir": nadir, "failed": failed, "n_ctrl": n_ctrl,
              "degree": DEGREE, "p_limit": p_limit, "n_spans": prob.n_spans}
     result = _finish(seg, points, at, omega, t_max, prob.bounds, stats)
@@ -391,7 +401,7 @@ def plan_pareto(seg, limits: Limits, t_max: float | None = None, omega: float | 
     return result
 
 
-def _plan_linear(seg, limits: Limits, t_max, omega, p_limit) -> ParetoResult:
+def _plan_linear(seg, limits: Limits, t_max, omega, p_limit, progress=None) -> ParetoResult:
     """u = lambda t (thesis (3.35)-(3.36)): the front of t_f = 1 / lambda in closed form."""
     import time
 
@@ -425,7 +435,7 @@ def _plan_linear(seg, limits: Limits, t_max, omega, p_limit) -> ParetoResult:
             lo, hi = (mid, hi) if tn - jn < 2.0 * om - 1.0 else (lo, mid)
         return point(om, hi)
 
-    points, failed = _front(a1, a2, at, utopia, nadir, p_limit)
+    points, failed = _front(a1, a2, at, utopia, nadir, p_limit, progress)
     stats = {"reparam": "linear", "lambda": 1.0 / t_min, "utopia": utopia, "nadir": nadir, "failed": failed,
              "n_ctrl": N_CTRL, "degree": DEGREE, "p_limit": p_limit, "n_spans": N_CTRL - DEGREE,
              "nlp_solves": 0, "resolves": 0}

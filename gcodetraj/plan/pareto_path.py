@@ -68,6 +68,28 @@ def pareto_curve(program: Program, path: str, fit: str = "interpolate", n_fit: i
         _spot(path, odd.line) if odd is not None else SourceSpot(path))
 
 
+def require_within_tolerance(curve: Curve, program: Program, path: str, tolerance) -> None:
+    """A fitted curve that is to stand for the G1 moves must stay within their tolerance
+    (``tolerance(segment)``, mm), both ways; else a ParetoInputError naming the worst move."""
+    segs = program.segments
+    pts = curve.seg.at(np.linspace(0.0, 1.0, CURVE_SAMPLES))
+    dist = np.stack([s.distance(pts) for s in segs])  # (moves, samples)
+    tol = np.array([tolerance(s) for s in segs])
+    nearest = np.argmin(dist, axis=0)
+    excess = dist[nearest, np.arange(len(pts))] / tol[nearest]
+    back = [curve.seg.distance(s.at(np.linspace(0.0, 1.0, LINE_SAMPLES))).max() / t for s, t in zip(segs, tol)]
+    worst_seg = int(nearest[np.argmax(excess)]) if excess.max() >= max(back) else int(np.argmax(back))
+    ratio = max(float(excess.max()), float(max(back)))
+    if ratio <= 1.0:
+        return
+    s = segs[worst_seg]
+    raise ParetoInputError(
+        f"the curve fitted through the via-points is {curve.fit['max_deviation_mm']:.4g} mm from the G1 moves, "
+        f"beyond their tolerance ({tolerance(s):g} mm at this move): give --path fit to plan along the fitted "
+        "curve as the design intent (the table records it and verify checks against that curve), or a wider "
+        "--tol", _spot(path, s.line))
+
+
 def _fitted(program, path, segs, method, n_fit, end_rest) -> Curve:
     from gcodetraj.geometry.spline import Spline
     from gcodetraj.spline.fit import DEGREE, FitError, fit_curve
