@@ -39,9 +39,14 @@ class CompileResult:
     def summary(self) -> str:
         r = self.report
         worst = max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))
+        c = r["worst_contour"]
+        contour = (f"worst contour error {c['error_mm']:.3g} mm at line {c['line']} ({c['ratio']:.3f} of its "
+                   f"{c['tolerance_mm']:g} mm tolerance)" if c else "no contour error")
+        fallbacks = len(r["solver"]["fallbacks"])
         return (f"{r['source']}: motion {r['motion_time_s']:.4f} s, wall {r['wall_time_s']:.2f} s, "
-                f"worst limit ratio {worst:.3f}, contour error {r['max_contour_error_mm']:.3g} mm "
-                f"({r['max_contour_error_ratio']:.3f} of its tolerance), fallbacks {len(r['solver']['fallbacks'])}")
+                f"worst limit ratio {worst:.3f}, {contour}" + (
+                    f", {fallbacks} fallback{'s' * (fallbacks != 1)} to the safe plan (see the report)"
+                    if fallbacks else ""))
 
 
 def _block_durations(traj) -> dict[str, float]:
@@ -64,6 +69,10 @@ def _report(program, config, plan, table, check, wall) -> dict:
         "max_ratio": limits.ratios(table.v, table.a, table.j),
         "max_contour_error_mm": float(contour.detail.get("max_error_mm", 0.0)) if contour else 0.0,
         "max_contour_error_ratio": float(contour.worst_ratio) if contour else 0.0,  # error / that block's tolerance
+        # the row of the largest ratio: its error, the block that judged it and that block's tolerance
+        "worst_contour": ({"ratio": float(contour.worst_ratio), "error_mm": contour.detail["worst_error_mm"],
+                           "tolerance_mm": contour.detail["worst_tolerance_mm"], "line": contour.detail["worst_line"]}
+                          if contour and "worst_line" in contour.detail else None),
         "tolerance_mm": config.planner.tolerance,
         "limits": limits.to_json(),
         "period_s": config.planner.period,

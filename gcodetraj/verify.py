@@ -259,10 +259,18 @@ def _contour(d: _Data, rows, segs, dist) -> Check:
     so every candidate is judged with its own tolerance and the best ratio counts.
     """
     starts = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
-    ratio = np.minimum.reduceat(dist / d.seg_tol[segs], starts)
+    each = dist / d.seg_tol[segs]
+    ratio = np.minimum.reduceat(each, starts)
     excess = np.minimum.reduceat(dist - d.seg_tol[segs], starts)
+    # The worst row's own figures: its error against the block that judged it (which may not be
+    # the block of the largest error in mm, e.g. a blend in a rapid's wider band).
+    worst = int(np.argmax(ratio))
+    group = slice(starts[worst], starts[worst + 1] if worst + 1 < len(starts) else len(each))
+    judge = group.start + int(np.argmin(each[group]))
     return d.check("contour", ratio, excess <= CONTOUR_SLACK,
-                   detail={"max_error_mm": float(np.minimum.reduceat(dist, starts).max())})
+                   detail={"max_error_mm": float(np.minimum.reduceat(dist, starts).max()),
+                           "worst_error_mm": float(dist[judge]), "worst_tolerance_mm": float(d.seg_tol[segs[judge]]),
+                           "worst_line": int(d.seg_line[segs[judge]])})
 
 
 def _via_points(d: _Data):

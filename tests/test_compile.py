@@ -234,3 +234,21 @@ def test_npz_output_name_picks_the_npz_format(tmp_path):
     csv = tmp_path / "tut.table"
     assert run("compile", SAMPLES / "tut.ngc", "-o", csv, "--tol", "0.2", "-q").exit_code == 0
     assert csv.read_text().startswith("# format: gcodetraj-setpoints-1")
+
+
+def test_summary_names_the_worst_block_with_its_own_tolerance(tmp_path):
+    """The worst contour ratio is reported with its own error, line and tolerance: at --tol 0.01
+    the largest error in mm sits on a G0 (0.5 mm band) and must not be printed as the feed's."""
+    prog = tmp_path / "p.ngc"
+    prog.write_text("G21 G90\nG0 X10 Y0\nG0 X10 Y10\nG1 X20 Y10 F3000\nG1 X20 Y20\nG1 X10 Y20\nM2\n")
+    res = run("compile", prog, "-o", tmp_path / "p.csv", "--tol", "0.01", "--report", tmp_path / "p.json")
+    assert res.exit_code == 0, res.output
+    m = re.search(r"worst contour error ([\d.e-]+) mm at line (\d+) \(([\d.]+) of its ([\d.]+) mm tolerance\)",
+                  res.output)
+    assert m, res.output
+    error, line, ratio, tol = float(m[1]), int(m[2]), float(m[3]), float(m[4])
+    report = json.loads((tmp_path / "p.json").read_text())
+    assert report["max_contour_error_mm"] > 0.01  # the rapid's corner, inside its own 0.5 mm band
+    assert error <= tol and error == pytest.approx(ratio * tol, rel=2e-3, abs=1e-4)
+    assert report["worst_contour"]["line"] == line
+    assert tol == (0.5 if line in (2, 3) else 0.01)

@@ -48,9 +48,9 @@ def test_bar_on_a_terminal(tmp_path):
     assert "tut.ngc: motion" in shown
 
 
-def test_quiet_hides_the_bar(tmp_path):
+def test_quiet_hides_the_bar_and_the_summary(tmp_path):
     shown = compile_on_tty(tmp_path, "--quiet")
-    assert "pieces/s" not in shown and "tut.ngc: motion" in shown
+    assert "pieces/s" not in shown and "tut.ngc: motion" not in shown
 
 
 def test_no_bar_when_piped(tmp_path):
@@ -59,7 +59,7 @@ def test_no_bar_when_piped(tmp_path):
     assert res.returncode == 0
     lines = res.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("tut.ngc: motion") and "\x1b" not in res.stderr
-    for key in ("worst limit ratio", "contour error", "of its tolerance", "fallbacks", "wall"):
+    for key in ("worst limit ratio", "worst contour error", "mm at line", "mm tolerance)", "wall"):
         assert key in lines[0]
 
 

@@ -67,7 +67,7 @@ def _columns(ctx, param, value):
                    "its tables fail verify).")
 @click.option("--spans", type=int, help="exact/stop/grid: knot spans N per smooth piece, 4..400 "
                                         "(default: [planner] exact_spans, else from the piece's length and turning).")
-@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary line (errors still print).")
 @reported
 def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt, columns, report_path,
             workers, scheduler, mode, spans, quiet):
@@ -92,7 +92,8 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
         count = [0]
 
         def done(outcome):
-            click.echo(outcome.message, err=True)
+            if not (quiet and outcome.ok):  # -q: errors only
+                click.echo(outcome.message, err=True)
             count[0] += 1
             if tick:
                 tick(count[0], len(jobs))
