@@ -19,6 +19,31 @@ class SourceSpot:
     text: str = ""
 
 
+def located(spot: SourceSpot | None, kind: str, message: str) -> str:
+    """``file:line:col: KIND: message``, then the source line and a caret under the column."""
+    if spot is None:
+        return f"{kind}: {message}"
+    where = spot.file if spot.line <= 0 else f"{spot.file}:{spot.line}:{max(spot.col, 1)}"
+    out = f"{where}: {kind}: {message}"
+    if spot.text:
+        line = spot.text.rstrip("\r\n")
+        out += f"\n    {line}\n    {' ' * (max(spot.col, 1) - 1)}^"
+    return out
+
+
+class GcodetrajWarning(UserWarning):
+    """Something the user should know that does not stop the job (the CLI prints it as
+    ``file:line:col: warning: ...``); raised with ``warnings.warn``."""
+
+    def __init__(self, message: str, spot: SourceSpot | None = None):
+        super().__init__(message)
+        self.message = message
+        self.spot = spot
+
+    def __str__(self) -> str:
+        return located(self.spot, "warning", self.message)
+
+
 class GcodetrajError(Exception):
     """Base of every error the tool reports to a user (never shown as a traceback)."""
 
@@ -30,15 +55,7 @@ class GcodetrajError(Exception):
         self.spot = spot
 
     def __str__(self) -> str:
-        if self.spot is None:
-            return f"error: {self.message}"
-        s = self.spot
-        where = s.file if s.line <= 0 else f"{s.file}:{s.line}:{max(s.col, 1)}"
-        out = f"{where}: error: {self.message}"
-        if s.text:
-            line = s.text.rstrip("\r\n")
-            out += f"\n    {line}\n    {' ' * (max(s.col, 1) - 1)}^"
-        return out
+        return located(self.spot, "error", self.message)
 
 
 class GcodeSyntaxError(GcodetrajError):

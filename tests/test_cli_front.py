@@ -91,3 +91,14 @@ def test_seeded_mutations_of_corpus_like_programs_never_crash(tmp_path):
         res = run("check", prog)
         assert res.exit_code in (0, 1), res.output
         assert "Traceback" not in res.output and "internal error" not in res.output, (i, bytes(data))
+
+
+def test_a_windows_cam_comment_is_read_with_one_warning(tmp_path):
+    """"(Fräser Ø6)" saved in Windows-1252: the program runs; one warning names the place."""
+    prog = tmp_path / "cam.nc"
+    prog.write_bytes(b"G21 G90 (Fr\xe4ser \xd86)\nG1 X10 F600 (Fr\xe4ser)\nG1 Y10\nM2\n")
+    res = CliRunner().invoke(main, ["check", str(prog)])
+    assert res.exit_code == 0, res.output
+    assert res.output.count("warning:") == 1
+    assert f"{prog}:1:12: warning: not UTF-8 (byte 0xe4): read as Windows-1252" in res.output
+    assert f"{prog}: ok, 2 motion segments" in res.output

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gcodetraj.errors import GcodeSemanticError, GcodetrajError, ProgramErrors, UnsupportedFeature
+from gcodetraj.errors import GcodeSemanticError, GcodetrajError, GcodetrajWarning, ProgramErrors, UnsupportedFeature
 from gcodetraj.gcode.interpret import interpret
 from gcodetraj.gcode.load import load_program
 from gcodetraj.gcode.parse import parse_program
@@ -378,10 +378,11 @@ def test_load_program_rejects_unreadable_input_cleanly(tmp_path):
         load_program(tmp_path / "missing.ngc")
     with pytest.raises(GcodetrajError, match="NUL byte") as b:
         load_program(tmp_path / "binary.ngc")
-    with pytest.raises(GcodetrajError, match=r"not UTF-8 text \(byte 0xe9\)") as c:
-        load_program(tmp_path / "latin1.ngc")
+    with pytest.warns(GcodetrajWarning, match=r"not UTF-8 \(byte 0xe9\): read as Windows-1252") as c:
+        load_program(tmp_path / "latin1.ngc")  # a Windows CAM's comment: read, with a warning
     assert str(a.value).startswith(str(tmp_path / "dir"))
-    assert (b.value.spot.line, c.value.spot.line, c.value.spot.col) == (2, 1, 11)
+    spot = c[0].message.spot
+    assert (b.value.spot.line, spot.line, spot.col) == (2, 1, 11)
 
 
 def test_load_program_reports_syntax_and_semantic_errors_together(tmp_path):

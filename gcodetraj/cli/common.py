@@ -10,10 +10,11 @@ import functools
 import os
 import signal
 import sys
+import warnings
 
 import click
 
-from gcodetraj.errors import GcodetrajError
+from gcodetraj.errors import GcodetrajError, GcodetrajWarning
 
 DEFAULTS_HELP = (
     "Defaults: vmax 80, amax 500, jmax 10000 per axis (mm/s, mm/s^2, mm/s^3), tolerance 0.2 mm, "
@@ -52,6 +53,17 @@ def _install_signal_handlers() -> None:
         signal.signal(signal.SIGALRM, _reraise)
 
 
+_python_showwarning = warnings.showwarning
+
+
+def _show_warning(message, category, *where, **kw):
+    """Our warnings as compilers print them (file:line:col: warning: ...); others as Python does."""
+    if issubclass(category, GcodetrajWarning):
+        click.echo(str(message), err=True)
+    else:
+        _python_showwarning(message, category, *where, **kw)
+
+
 def reported(fn):
     """Run a command; a GcodetrajError becomes its message on stderr and exit code 1; SIGINT and
     SIGTERM stop it, leaving no output, with exit code 130 and 143."""
@@ -59,6 +71,7 @@ def reported(fn):
     @functools.wraps(fn)
     def run(*args, **kwargs):
         _install_signal_handlers()
+        warnings.showwarning = _show_warning
         try:
             return fn(*args, **kwargs)
         except KeyboardInterrupt:
