@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-from gcodetraj.errors import ConfigError, SourceSpot
+from gcodetraj.errors import ConfigError, SourceSpot, UsageError
 from gcodetraj.geometry.base import PathMode, Segment
 from gcodetraj.limits import Limits
 
@@ -261,8 +261,8 @@ def load_machine(path: str | None, overrides: dict | None = None) -> MachineConf
     except ValidationError as e:
         first = e.errors()[0]
         loc = tuple(first["loc"])
-        if path is None or loc[:2] in flagged:
-            spot = SourceSpot("<command line>")
-        else:
-            spot = _locate(path, loc, at_key=first["type"] == "extra_forbidden")
-        raise ConfigError(validation_message(e, MachineConfig), spot) from None
+        message = validation_message(e, MachineConfig)
+        if loc[:2] in flagged:
+            raise UsageError(message, SourceSpot("<command line>")) from None
+        spot = SourceSpot("<defaults>") if path is None else _locate(path, loc, at_key=first["type"] == "extra_forbidden")
+        raise ConfigError(message, spot) from None

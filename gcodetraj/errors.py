@@ -74,6 +74,12 @@ class ConfigError(GcodetrajError):
     """Bad machine limits or options: names the quantity, the axis, the value and the range."""
 
 
+class UsageError(ConfigError):
+    """A bad value on the command line (a flag): exit code 2, like every usage error."""
+
+    exit_code = 2
+
+
 class InfeasibleError(GcodetrajError):
     """No trajectory can satisfy the limits and tolerance here."""
 

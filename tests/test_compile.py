@@ -143,7 +143,8 @@ BAD_LIMITS = [
 def test_bad_limits_are_clean_errors(tmp_path, flags, message):
     out = tmp_path / "t.csv"
     res = run("compile", SAMPLES / "pocket.ngc", "-o", out, *flags)
-    assert res.exit_code == 1
+    assert res.exit_code == 2, res.output  # a bad flag value is a usage error, like a malformed one
+    assert res.output.startswith("<command line>: error:")
     assert message in res.output and "expected" in res.output
     assert "Traceback" not in res.output
     assert not out.exists() and list(tmp_path.iterdir()) == []

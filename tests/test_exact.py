@@ -375,7 +375,7 @@ def test_spans_option_and_its_errors(tmp_path):
     res = runner.invoke(cli_main, ["compile", str(f), "--mode", "exact", "--machine", str(machine), "-o", str(tmp_path / "t.csv")])
     assert res.exit_code == 1 and f"{machine}:2:15: error" in res.output and "whole number" in res.output
     res = runner.invoke(cli_main, ["compile", str(f), "--mode", "exact", "--spans", "1000", "-o", str(tmp_path / "t.csv")])
-    assert res.exit_code == 1 and "<command line>: error: planner.exact_spans" in res.output
+    assert res.exit_code == 2 and "<command line>: error: planner.exact_spans" in res.output
     assert not (tmp_path / "t.csv").exists()
     machine.write_text("[planner]\nexact_spans = 24\n")
     assert load_machine(str(machine)).planner.exact_spans == 24

@@ -7,13 +7,15 @@ import os
 import click
 
 from gcodetraj.cli.common import reported
+from gcodetraj.config import PERIOD_RANGE
 
 
 @click.command(help="Plan a reduced-impact catch (thesis 5.4) from SPEC (TOML) and write its joint table.")
 @click.argument("spec", type=click.Path(dir_okay=False))
 @click.option("-o", "output", help="Output table (default: SPEC with .csv; '-' = stdout).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write a JSON report here.")
-@click.option("--period", type=float, default=0.001, show_default=True, help="Table period, s.")
+@click.option("--period", type=click.FloatRange(*PERIOD_RANGE), default=0.001, show_default=True,
+              help="Table period, s.")
 @reported
 def catch(spec, output, report_path, period):
     from gcodetraj.api import catch_program, write_catch_outputs

@@ -76,6 +76,8 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
 
     if fmt is None:  # -o part.npz means an NPZ table, as verify reads it
         fmt = "npz" if output and output.lower().endswith(".npz") else "csv"
+    if fmt == "npz" and output == "-":
+        raise click.UsageError("npz output cannot go to standard output; give -o FILE.npz")
     if columns is not None and fmt != "halstreamer":
         raise click.UsageError("--columns goes with --format halstreamer")
     if scheduler and output == "-":
