@@ -37,14 +37,16 @@ class CompileResult:
     report: dict
 
     def summary(self) -> str:
+        from gcodetraj.verify import format_ratio
+
         r = self.report
-        worst = max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))
+        worst = format_ratio(max(max(r["max_ratio"][q]) for q in ("v", "a", "j")))
         c = r["worst_contour"]
         contour = (f"worst contour error {c['error_mm']:.3g} mm at line {c['line']} ({c['ratio']:.3f} of its "
                    f"{c['tolerance_mm']:g} mm tolerance)" if c else "no contour error")
         fallbacks = len(r["solver"]["fallbacks"])
         return (f"{r['source']}: motion {r['motion_time_s']:.4f} s, wall {r['wall_time_s']:.2f} s, "
-                f"worst limit ratio {worst:.3f}, {contour}" + (
+                f"worst limit ratio {worst}, {contour}" + (
                     f", {fallbacks} fallback{'s' * (fallbacks != 1)} to the safe plan (see the report)"
                     if fallbacks else ""))
 
@@ -160,13 +162,12 @@ def write_outputs(result: CompileResult, output: str, fmt: str, report_path: str
 
 def verify_program(program_path: str, table_path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)):
     """Check a table file (CSV or NPZ) against its program and the limits -> VerifyResult."""
-    from gcodetraj.emit.table_csv import read_csv
-    from gcodetraj.emit.table_npz import read_npz
+    from gcodetraj.emit.read import read_table
     from gcodetraj.gcode.load import load_program
     from gcodetraj.verify import verify_table
 
     program = load_program(program_path, start)
-    table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
+    table = read_table(table_path, program_path)
     return verify_table(table, _checked_path(program, program_path, table), config.limits.to_limits(),
                         config.planner.tolerance_for)
 

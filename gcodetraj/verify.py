@@ -77,9 +77,18 @@ class VerifyResult:
         lines = [head]
         for c in self.checks:
             extra = ", ".join(f"{k}={_short(v)}" for k, v in c.detail.items())
-            lines.append(f"  {'ok  ' if c.ok else 'FAIL'} {c.name:<{width}}  worst {c.worst_ratio:.4g}"
+            lines.append(f"  {'ok  ' if c.ok else 'FAIL'} {c.name:<{width}}  worst {format_ratio(c.worst_ratio)}"
                          f" at {c.where}" + (f"  ({extra})" if extra else ""))
         return "\n".join(lines)
+
+
+def format_ratio(r: float) -> str:
+    """Four significant digits, or as many more as it takes to show a ratio below 1 as below it."""
+    for digits in range(4, 13):
+        text = f"{r:.{digits}g}"
+        if r >= 1.0 or float(text) < 1.0:
+            return text
+    return repr(r)
 
 
 def _short(v) -> str:

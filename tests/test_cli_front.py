@@ -102,3 +102,14 @@ def test_a_windows_cam_comment_is_read_with_one_warning(tmp_path):
     assert res.output.count("warning:") == 1
     assert f"{prog}:1:12: warning: not UTF-8 (byte 0xe4): read as Windows-1252" in res.output
     assert f"{prog}: ok, 2 motion segments" in res.output
+
+
+def test_top_level_help_lists_every_command_whole():
+    """Each command's line in --help is a whole sentence (click cuts a long first sentence mid-word)."""
+    res = run("--help")
+    listing = res.output.split("Commands:\n", 1)[1]
+    lines = [ln for ln in listing.splitlines() if ln.strip()]
+    names = {ln.split()[0] for ln in lines}
+    assert names >= {"catch", "check", "compile", "pareto", "parse", "plot", "verify"}
+    for ln in lines:
+        assert ln.rstrip().endswith(".") and "..." not in ln, ln

@@ -1,4 +1,5 @@
 import dataclasses
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -212,3 +213,25 @@ def test_many_segments_in_small_chunks(monkeypatch):
     pieces = check(table, prog, limits, tol=0.01)
     assert whole.ok and pieces.ok
     assert [c.worst_ratio for c in whole.checks] == [c.worst_ratio for c in pieces.checks]
+
+
+def test_ratios_below_one_never_print_as_one():
+    from gcodetraj.verify import format_ratio
+
+    assert format_ratio(0.999999) == "0.999999" and format_ratio(0.9999999996) == "0.9999999996"
+    assert format_ratio(0.5) == "0.5" and format_ratio(1.0) == "1" and format_ratio(1.23456) == "1.235"
+
+
+def test_verify_warns_when_the_table_is_from_another_program(tmp_path):
+    from click.testing import CliRunner
+
+    from gcodetraj.cli import main
+
+    samples = Path(__file__).resolve().parents[1] / "samples"
+    table = tmp_path / "pocket.csv"
+    assert CliRunner().invoke(main, ["compile", str(samples / "pocket.ngc"), "-o", str(table), "-q"]).exit_code == 0
+    res = CliRunner().invoke(main, ["verify", str(samples / "tut.ngc"), str(table)])
+    assert res.exit_code == 1
+    assert f"{table}: warning: the table was made from pocket.ngc, not from tut.ngc" in res.output
+    same = CliRunner().invoke(main, ["verify", str(samples / "pocket.ngc"), str(table)])
+    assert same.exit_code == 0 and "warning" not in same.output

@@ -10,7 +10,7 @@ from gcodetraj.cli.common import reported
 from gcodetraj.config import PERIOD_RANGE
 
 
-@click.command(help="Plan a reduced-impact catch (thesis 5.4) from SPEC (TOML) and write its joint table.")
+@click.command(short_help="Plan a reduced-impact catch for a 3-link arm.", help="Plan a reduced-impact catch (thesis 5.4) from SPEC (TOML) and write its joint table.")
 @click.argument("spec", type=click.Path(dir_okay=False))
 @click.option("-o", "output", help="Output table (default: SPEC with .csv; '-' = stdout).")
 @click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write a JSON report here.")

@@ -7,7 +7,7 @@ import click
 from gcodetraj.cli.common import reported, start_option
 
 
-@click.command(help="Parse and interpret PROGRAM; report every error as FILE:LINE:COL.")
+@click.command(short_help="Parse and interpret a program; list every error.", help="Parse and interpret PROGRAM; report every error as FILE:LINE:COL.")
 @click.argument("program", type=click.Path())
 @start_option
 @reported

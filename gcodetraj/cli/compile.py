@@ -48,7 +48,7 @@ def _columns(ctx, param, value):
         raise click.BadParameter(str(e)) from None
 
 
-@click.command(help=COMPILE_HELP)
+@click.command(short_help="Plan programs and write checked setpoint tables.", help=COMPILE_HELP)
 @click.argument("programs", metavar="PROGRAM...", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "output", help="Output table, or directory with several programs (see above).")
 @with_limits

@@ -9,7 +9,7 @@ import click
 from gcodetraj.cli.common import machine_config, reported, with_limits
 
 
-@click.command(help="Time-jerk trade-off (thesis ch. 3) along PROGRAM: one smooth feed curve (a single G5.2 "
+@click.command(short_help="The time-jerk Pareto front along one curve.", help="Time-jerk trade-off (thesis ch. 3) along PROGRAM: one smooth feed curve (a single G5.2 "
                     "NURBS block, used as it is) or a chain of G1 moves from the start point, whose via-points "
                     "(the start point and every G1 end) are fitted by a degree-5 B-spline (--fit). A degree-5 "
                     "B-spline u(t) with rest at both ends, hull-guaranteed axis limits and feed, NNC with divide "

@@ -10,7 +10,7 @@ import click
 from gcodetraj.cli.common import reported, start_option
 
 
-@click.command(help="Print the interpreted segments of PROGRAM (mm, radians).")
+@click.command(short_help="Print a program's interpreted segments.", help="Print the interpreted segments of PROGRAM (mm, radians).")
 @click.argument("program", type=click.Path())
 @click.option("--format", "fmt", type=click.Choice(["jsonl", "text"]), default="jsonl", show_default=True)
 @start_option

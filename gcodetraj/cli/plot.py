@@ -7,7 +7,7 @@ import click
 from gcodetraj.cli.common import machine_config, reported, with_limits
 
 
-@click.command(help="Draw PROGRAM's geometry against the planned path of TABLE (with zooms on the three "
+@click.command(short_help="Draw a table against its program and limits.", help="Draw PROGRAM's geometry against the planned path of TABLE (with zooms on the three "
                    "corners of largest deviation and the tolerance band), and per-axis v, a, j against "
                    "time with the limits and the path speed against the feed. Writes TABLESTEM-path.FMT "
                    "and TABLESTEM-motion.FMT into DIR (default: the table's folder). The limits drawn are "

@@ -9,7 +9,7 @@ import click
 from gcodetraj.cli.common import machine_config, reported, with_limits
 
 
-@click.command(help="Check TABLE against PROGRAM and the limits, from the table's numbers alone.")
+@click.command(short_help="Check a table against its program and limits.", help="Check TABLE against PROGRAM and the limits, from the table's numbers alone.")
 @click.argument("program", type=click.Path())
 @click.argument("table", type=click.Path())
 @with_limits

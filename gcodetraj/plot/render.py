@@ -38,8 +38,7 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
     except ImportError:
         raise GcodetrajError("plot needs matplotlib: pip install 'gcodetraj[plot]'") from None
     matplotlib.use("Agg", force=True)
-    from gcodetraj.emit.table_csv import read_csv
-    from gcodetraj.emit.table_npz import read_npz
+    from gcodetraj.emit.read import read_table
     from gcodetraj.gcode.load import load_program
     from gcodetraj.plot.kinematics import kinematics_figure
     from gcodetraj.plot.path import path_figure
@@ -51,7 +50,7 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
 
         return render_catch_plots(program_path, table_path, outdir, fmt)
     program = load_program(program_path, start)
-    table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
+    table = read_table(table_path, program_path)
     if not len(table) or not program.segments:
         raise GcodetrajError("nothing to plot: the program has no motion or the table no rows")
     outdir = outdir or os.path.dirname(os.path.abspath(table_path))
