@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gcodetraj.cli import main
-from gcodetraj.errors import ConfigError, InfeasibleError
 from gcodetraj.catch import kinematics
 from gcodetraj.catch.plan import plan_catch, workspace_time
 from gcodetraj.catch.spec import parse_catch_spec
+from gcodetraj.cli import main
+from gcodetraj.errors import ConfigError, InfeasibleError
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "catch.toml"
 

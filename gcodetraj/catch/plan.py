@@ -26,9 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gcodetraj.errors import InfeasibleError, VerificationError
 from gcodetraj.catch import kinematics
 from gcodetraj.catch.spec import CatchSpec
+from gcodetraj.errors import InfeasibleError, VerificationError
+from gcodetraj.numerics import CHECK_SLACK, ROUNDING
 from gcodetraj.spline.bspline import basis_matrix, bezier_pieces, derivative_operator
 
 DEGREE = 5
@@ -147,7 +148,7 @@ class CatchResult:
     def verify(self, cols: np.ndarray) -> None:
         """Dense check of a sampled table and of the catch itself; VerificationError if anything fails."""
         vmax, amax = np.array(self.spec.arm.vmax), np.array(self.spec.arm.amax)
-        slack = 1.0 + 1e-9
+        slack = 1.0 + CHECK_SLACK
         for j in range(3):
             for name, col, lim in (("velocity", 3 + j, vmax[j]), ("acceleration", 6 + j, amax[j])):
                 peak = float(np.max(np.abs(cols[:, col])))
@@ -313,8 +314,8 @@ def plan_catch(spec: CatchSpec, decel_time: float | None = None) -> CatchResult:
         return _result(spec, pose, ev, "forced")
     if not t_ws > 0.0:
         raise InfeasibleError(f"the object leaves the workspace at the catch point ({ws_side}): no room to decelerate")
-    # shrink by 1e-12 so rounding never puts the last final point a hair outside the box
-    grid = t_ws * (1.0 - 1e-12) * np.arange(1, SCAN_POINTS + 1) / SCAN_POINTS
+    # shrink by ROUNDING so rounding never puts the last final point a hair outside the box
+    grid = t_ws * (1.0 - ROUNDING) * np.arange(1, SCAN_POINTS + 1) / SCAN_POINTS
     evals = [_evaluate(spec, pose, t) for t in grid]
     ok = [k for k, e in enumerate(evals) if e.ok]
     if not ok:
@@ -326,7 +327,7 @@ def plan_catch(spec: CatchSpec, decel_time: float | None = None) -> CatchResult:
     for _ in range(BISECT_STEPS):
         mid = _evaluate(spec, pose, 0.5 * (lo.t_d + hi.t_d))
         lo, hi = (mid, hi) if mid.ok else (lo, mid)
-        if hi.t_d - lo.t_d <= 1e-12 * hi.t_d:
+        if hi.t_d - lo.t_d <= ROUNDING * hi.t_d:
             break
     return _result(spec, pose, lo, hi.worst.name)
 

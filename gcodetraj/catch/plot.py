@@ -15,6 +15,7 @@ import os
 import numpy as np
 
 from gcodetraj.errors import GcodetrajError, SourceSpot
+from gcodetraj.numerics import CHECK_SLACK
 
 COLORS = ("tab:blue", "tab:orange", "tab:green")
 DECEL_FRACTIONS = (0.25, 0.5, 0.75)  # arm poses drawn during the deceleration, as fractions of t_d
@@ -24,9 +25,9 @@ FK_TOLERANCE_M = 1e-6  # the table's x, y against the spec's links: a larger gap
 def render_catch_plots(spec_path: str, table_path: str, outdir: str | None, fmt: str) -> list[str]:
     """Draw (a) joint profiles and (b) arm poses of a joint table planned from the catch spec; returns the files."""
 
+    from gcodetraj.catch.spec import load_catch_spec
     from gcodetraj.catch.table import read_joints_csv
     from gcodetraj.emit.sample import TableFormatError
-    from gcodetraj.catch.spec import load_catch_spec
 
     spec = load_catch_spec(spec_path)
     try:
@@ -62,7 +63,7 @@ def _check_match(spec, table, spec_path, table_path) -> None:
     if not (t_c > 0 and t_d > 0):
         raise GcodetrajError(f"the header's catch_time_s = {t_c:g} s and decel_time_s = {t_d:g} s must be positive",
                              where)
-    if abs(t_c - spec.catch.time) > 1e-9 * max(1.0, spec.catch.time):
+    if abs(t_c - spec.catch.time) > CHECK_SLACK * max(1.0, spec.catch.time):
         raise GcodetrajError(f"the table was not planned from {spec_path}: its catch time is {t_c:g} s, "
                              f"the spec's {spec.catch.time:g} s", where)
     gap = float(np.max(np.hypot(*(kinematics.fk(spec.arm.links, table.q) - table.p).T)))

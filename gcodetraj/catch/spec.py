@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-from gcodetraj.config import validation_message, read_toml
+from gcodetraj.config import read_toml, validation_message
 from gcodetraj.errors import ConfigError, SourceSpot
 
 JOINTS = ("1", "2", "3")

@@ -20,7 +20,7 @@ import numpy as np
 
 from gcodetraj.emit.atomic import atomic_write
 from gcodetraj.emit.sample import TableFormatError
-from gcodetraj.emit.table_csv import meta_text, format_numbers, raise_bad_row, read_comment_header, read_lines
+from gcodetraj.emit.table_csv import format_numbers, meta_text, raise_bad_row, read_comment_header, read_lines
 from gcodetraj.errors import SourceSpot
 
 FORMAT = "gcodetraj-joints-1"

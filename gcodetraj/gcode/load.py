@@ -10,7 +10,6 @@ from gcodetraj.gcode.interpret import interpret
 from gcodetraj.gcode.parse import parse_program
 from gcodetraj.geometry.base import Program
 
-
 # Windows CAM systems save comments such as "(Fräser Ø6)" in their code page. G-code words are
 # ASCII, so a non-UTF-8 byte can only sit in a comment: read such a file as Windows-1252, or as
 # Latin-1 where a byte is undefined in 1252 (every byte is defined there), and warn once.

@@ -19,11 +19,12 @@ import numpy as np
 from gcodetraj.errors import ConfigError
 from gcodetraj.geometry import numeric
 from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+from gcodetraj.numerics import ROUNDING
 
 PLANE_AXES = {"G17": (0, 1, 2), "G18": (2, 0, 1), "G19": (1, 2, 0)}
 TWO_PI = 2.0 * math.pi
 _FULL_CIRCLE_CHORD = 1e-9  # mm; start and end closer than this make a full turn
-_BOUND_MARGIN = 1e-12  # relative slack so rounding in at() never exceeds a bound
+_BOUND_MARGIN = ROUNDING  # so rounding in at() never exceeds a bound
 
 
 def sweep_from_rotation(start, end, center, plane: str, rotation: int) -> float:

@@ -13,9 +13,10 @@ import numpy as np
 from gcodetraj.errors import ConfigError
 from gcodetraj.geometry import bezier, numeric
 from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+from gcodetraj.numerics import ROUNDING
 from gcodetraj.spline.bspline import bezier_pieces
 
-_BOUND_MARGIN = 1e-12  # relative slack so rounding in at() never exceeds a bound
+_BOUND_MARGIN = ROUNDING  # so rounding in at() never exceeds a bound
 _MAX_SPLIT_DEPTH = 60
 _RATIONAL_SPLITS = 8  # sub-intervals per piece for the derivative bounds of a rational curve
 # distance cells: every control-polygon leg within this angle of the cell's chord ...
@@ -254,7 +255,7 @@ class Spline(Segment):
         pts = _project(hom)
         total = float(_polygon_length(pts).sum())
         scale = float(np.abs(self._ctrl).max(initial=0.0))
-        tiny = 1e-12 * max(1.0, scale)
+        tiny = ROUNDING * max(1.0, scale)
         max_len = total / _CELLS_PER_LENGTH
         a, b = br[:-1].astype(float), br[1:].astype(float)
         found = []

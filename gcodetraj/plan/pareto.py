@@ -47,6 +47,7 @@ import numpy as np
 
 from gcodetraj.errors import GcodetrajError, InfeasibleError
 from gcodetraj.limits import Limits
+from gcodetraj.numerics import CHECK_SLACK, ROUNDING, TINY
 from gcodetraj.spline.bspline import (
     basis_matrix,
     bezier_pieces,
@@ -65,7 +66,7 @@ MAX_RESOLVE = 8  # solves per point, each with the path bounds of the last solut
 RESOLVE_TOL = 1e-6  # ... until the solution needs at most this much more time under its own bounds
 MARK_GRID = 20001  # tau grid on which source-line marks are placed
 LINEAR_CUTS = 64  # u-ranges the linear baseline's whole-curve bounds are taken over
-SAFETY = 1.0 - 1e-9  # constraints aim a hair inside the limits
+SAFETY = 1.0 - CHECK_SLACK  # constraints aim a hair inside the limits
 
 
 @dataclass
@@ -135,8 +136,8 @@ class ParetoResult:
 
 
 def _normalise(p, utopia, nadir):
-    return ((p.t_f - utopia[0]) / max(nadir[0] - utopia[0], 1e-300),
-            (p.jerk_integral - utopia[1]) / max(nadir[1] - utopia[1], 1e-300))
+    return ((p.t_f - utopia[0]) / max(nadir[0] - utopia[0], TINY),
+            (p.jerk_integral - utopia[1]) / max(nadir[1] - utopia[1], TINY))
 
 
 def _greville(n_ctrl: int) -> np.ndarray:
@@ -349,7 +350,7 @@ def _finish(seg, points, at, omega, t_max, bounds, stats) -> ParetoResult:
     if omega is not None:
         if not 0.0 <= omega <= 1.0:
             raise GcodetrajError(f"--omega must be in [0, 1], got {omega:g}")
-        hit = [q for q in points if abs(q.omega - omega) < 1e-12]
+        hit = [q for q in points if abs(q.omega - omega) < ROUNDING]
         chosen = hit[0] if hit else at(omega, min(points, key=lambda q: abs(q.omega - omega)))
     stats["dropped_dominated"] = len(points) - len(front)
     return ParetoResult(seg, front, knee, chosen, t_max, bounds, stats)
@@ -380,11 +381,11 @@ def plan_pareto(seg, limits: Limits, t_max: float | None = None, omega: float | 
         raise InfeasibleError(f"--tmax {t_max:g} s is not above the minimum motion time {a1.t_f:.6g} s")
     # lexicographic anchor 1: the least J among the minimum-time solutions (the nadir's J)
     try:
-        a1 = prob.solve(a1, [0.0, 1.0, 0.0, 1.0, 0.0, max(a1.jerk_integral, 1e-300), 0.0], a1.t_f, False, 0.0)
+        a1 = prob.solve(a1, [0.0, 1.0, 0.0, 1.0, 0.0, max(a1.jerk_integral, TINY), 0.0], a1.t_f, False, 0.0)
     except InfeasibleError:
         pass
     # anchor 2: minimum jerk integral within t_max
-    a2 = prob.solve(a1, [0.0, 1.0, 0.0, 1.0, 0.0, max(a1.jerk_integral, 1e-300), 0.0], t_max, False, 1.0)
+    a2 = prob.solve(a1, [0.0, 1.0, 0.0, 1.0, 0.0, max(a1.jerk_integral, TINY), 0.0], t_max, False, 1.0)
     utopia = (a1.t_f, a2.jerk_integral)
     nadir = (t_max, a1.jerk_integral)
 

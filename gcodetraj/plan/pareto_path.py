@@ -14,6 +14,7 @@ import numpy as np
 
 from gcodetraj.errors import GcodetrajError, SourceSpot
 from gcodetraj.geometry.base import Dwell, Program, Stop
+from gcodetraj.numerics import TINY, ZERO_LENGTH_MM
 
 CURVE_SAMPLES = 4096  # curve points measured against the polyline (the report's figure)
 LINE_SAMPLES = 64  # points of each G1 move measured against the curve (certified distance)
@@ -47,7 +48,7 @@ def pareto_curve(program: Program, path: str, fit: str = "interpolate", n_fit: i
         what = "dwell" if isinstance(pause, Dwell) else pause.code
         raise ParetoInputError(f"pareto plans one motion from rest to rest; remove the {what}", _spot(path, pause.line))
     segs = program.segments
-    moving = [s for s in segs if s.length > 1e-12]
+    moving = [s for s in segs if s.length > ZERO_LENGTH_MM]
     if segs and all(s.kind == "line" for s in segs):
         return _fitted(program, path, segs, fit, n_fit, end_rest)
     if len(moving) == 1 and moving[0].kind == "spline" and len(segs) == 1:
@@ -140,7 +141,7 @@ def _check_c2(seg, path: str) -> None:
     """The acceleration s'' u'^2 + s' u'' jumps where s'' does: an infinite jerk unless the tool stops there."""
     knots = np.asarray(seg.knots, float)
     inner = knots[seg.degree + 1:len(knots) - seg.degree - 1]
-    scale = max(float(np.max(np.abs(seg.derivative_bounds(0.0, 1.0)[1]))), 1e-300)
+    scale = max(float(np.max(np.abs(seg.derivative_bounds(0.0, 1.0)[1]))), TINY)
     bad = []
     for k in np.unique(inner):
         mult = int(np.sum(inner == k))

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gcodetraj.numerics import TINY
 from gcodetraj.spline.bspline import basis_matrix
 
 DEGREE = 5
@@ -46,7 +47,7 @@ def centripetal_params(points: np.ndarray) -> np.ndarray:
     A via-point within REPEAT of the chain's length from the one before is an error: the two
     would get (nearly) one parameter and the fitting matrix would be (nearly) singular."""
     chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    close = chord <= REPEAT * max(chord.sum(), 1e-300)
+    close = chord <= REPEAT * max(chord.sum(), TINY)
     if np.any(close):
         i = int(np.argmax(close)) + 1
         raise FitError(f"via-point {i} repeats the one before it ({chord[i - 1]:.3g} mm apart): drop one of them", i)
