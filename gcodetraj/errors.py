@@ -31,9 +31,10 @@ def located(spot: SourceSpot | None, kind: str, message: str) -> str:
     return out
 
 
-class GcodetrajWarning(UserWarning):
-    """Something the user should know that does not stop the job (the CLI prints it as
-    ``file:line:col: warning: ...``); raised with ``warnings.warn``."""
+class _Located:
+    """A message with the place it is about, printed as ``file:line:col: KIND: message``."""
+
+    kind = "error"
 
     def __init__(self, message: str, spot: SourceSpot | None = None):
         super().__init__(message)
@@ -41,21 +42,19 @@ class GcodetrajWarning(UserWarning):
         self.spot = spot
 
     def __str__(self) -> str:
-        return located(self.spot, "warning", self.message)
+        return located(self.spot, self.kind, self.message)
 
 
-class GcodetrajError(Exception):
+class GcodetrajWarning(_Located, UserWarning):
+    """Something the user should know that does not stop the job; raised with ``warnings.warn``."""
+
+    kind = "warning"
+
+
+class GcodetrajError(_Located, Exception):
     """Base of every error the tool reports to a user (never shown as a traceback)."""
 
     exit_code = 1
-
-    def __init__(self, message: str, spot: SourceSpot | None = None):
-        super().__init__(message)
-        self.message = message
-        self.spot = spot
-
-    def __str__(self) -> str:
-        return located(self.spot, "error", self.message)
 
 
 class GcodeSyntaxError(GcodetrajError):

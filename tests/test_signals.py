@@ -28,7 +28,7 @@ def _commands(tmp: Path):
     prog = _long_program(tmp / "long.ngc")
     return {
         "pareto": ["pareto", str(SAMPLES / "sshape.ngc"), "--vmax", "80", "--amax", "500", "--jmax", "20000",
-                   "--tmax", "6", "-o", str(tmp / "out.csv"), "--front", str(tmp / "front.csv"),
+                   "--tmax", "6", "--path", "fit", "-o", str(tmp / "out.csv"), "--front", str(tmp / "front.csv"),
                    "--report", str(tmp / "out.json")],
         "compile": ["compile", str(prog), "-o", str(tmp / "out.csv"), "--report", str(tmp / "out.json")],
         "compile-exact": ["compile", str(prog), "--mode", "exact", "-o", str(tmp / "out.csv")],

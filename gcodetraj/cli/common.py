@@ -40,17 +40,19 @@ def _reraise(signum, frame):
     raise KeyboardInterrupt
 
 
-def _install_signal_handlers() -> None:
+def _install_signal_handlers() -> dict:
     """Only where Python's defaults are in force: a signal a shell ignores (a background job's
-    SIGINT) stays ignored, and a host application or test runner keeps its own handlers."""
+    SIGINT) stays ignored, and a host application or test runner keeps its own handlers.
+    Returns the handlers replaced, to be put back."""
     if os.name != "posix":
-        return
+        return {}
     defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
     ours = [s for s, default in defaults.items() if signal.getsignal(s) is default]
-    for signum in ours:
-        signal.signal(signum, _interrupt)
+    replaced = {s: signal.signal(s, _interrupt) for s in ours}
     if ours:
-        signal.signal(signal.SIGALRM, _reraise)
+        replaced[signal.SIGALRM] = signal.signal(signal.SIGALRM, _reraise)
+    _received.clear()
+    return replaced
 
 
 _python_showwarning = warnings.showwarning
@@ -70,27 +72,32 @@ def reported(fn):
 
     @functools.wraps(fn)
     def run(*args, **kwargs):
-        _install_signal_handlers()
+        replaced = _install_signal_handlers()
         warnings.showwarning = _show_warning
         try:
             return fn(*args, **kwargs)
-        except KeyboardInterrupt:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            click.echo("interrupted", err=True)
-            sys.exit(EXIT_ON_SIGNAL[_received[-1]] if _received else 130)
-        except GcodetrajError as e:
-            click.echo(str(e), err=True)
-            sys.exit(e.exit_code)
         except click.ClickException:  # usage errors: click prints them, exit code 2
             raise
-        except BrokenPipeError:  # the reader went away (| head): nothing left to say
-            sys.stderr.close()
-            os._exit(0)
-        except Exception as e:  # a bug of ours: say so plainly, no traceback
-            if os.environ.get("GCODETRAJ_DEBUG"):
-                raise
-            click.echo(f"internal error: {type(e).__name__}: {e} (set GCODETRAJ_DEBUG=1 for a traceback)", err=True)
-            sys.exit(1)
+        except BaseException as e:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            if _received or isinstance(e, KeyboardInterrupt):  # whatever the interrupt turned into
+                click.echo("interrupted", err=True)
+                sys.exit(EXIT_ON_SIGNAL[_received[-1]] if _received else 130)
+            if isinstance(e, GcodetrajError):
+                click.echo(str(e), err=True)
+                sys.exit(e.exit_code)
+            if isinstance(e, BrokenPipeError):  # the reader went away (| head): nothing left to say
+                sys.stderr.close()
+                os._exit(0)
+            if isinstance(e, Exception) and not os.environ.get("GCODETRAJ_DEBUG"):  # a bug of ours
+                click.echo(f"internal error: {type(e).__name__}: {e} (set GCODETRAJ_DEBUG=1 for a traceback)",
+                           err=True)
+                sys.exit(1)
+            raise
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            for signum, handler in replaced.items():
+                signal.signal(signum, handler)
 
     return run
 
