@@ -184,10 +184,17 @@ def _field_names(model: type[BaseModel] | None, loc: tuple) -> list[str]:
     return list(model.model_fields) if model is not None else []
 
 
+def first_error(err: ValidationError) -> dict:
+    """The error to report: an unknown key before anything else (a misspelt key also makes the
+    real one "missing", and the unknown key is what the user typed)."""
+    errors = err.errors()
+    return next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+
+
 def validation_message(err: ValidationError, model: type[BaseModel] | None = None) -> str:
-    """The first pydantic error as "section.key: what is wrong", with the nearest accepted key
+    """The reported pydantic error as "section.key: what is wrong", with the nearest accepted key
     for a misspelt one (``model``: the schema, to know the keys)."""
-    e = err.errors()[0]
+    e = first_error(err)
     loc = tuple(e["loc"])
     where = ".".join(str(p) for p in loc)
     if e["type"] == "extra_forbidden":
@@ -259,7 +266,7 @@ def load_machine(path: str | None, overrides: dict | None = None) -> MachineConf
     try:
         return MachineConfig.model_validate(data)
     except ValidationError as e:
-        first = e.errors()[0]
+        first = first_error(e)
         loc = tuple(first["loc"])
         message = validation_message(e, MachineConfig)
         if loc[:2] in flagged:

@@ -192,3 +192,10 @@ def test_given_orientation_is_used(spec):
     data["catch"]["orientation"] = 0.9
     r = plan_catch(parse_catch_spec(data))
     assert r.pose.phi == 0.9 and abs(np.sum(r.pose.q) - 0.9) < 1e-12
+
+
+def test_a_misspelt_spec_key_gets_the_nearest_name():
+    data = _data()
+    data["arm"]["link"] = data["arm"].pop("links")
+    with pytest.raises(ConfigError, match=r"arm.link: unknown key: did you mean 'links'\?"):
+        parse_catch_spec(data)
