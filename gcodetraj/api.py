@@ -8,7 +8,8 @@
 - ``compile_program`` (+ ``write_outputs``): plan, sample and densely check a program;
 - ``verify_program``: check a table against its program and the limits;
 - ``pareto_program`` (+ ``write_pareto_outputs``): the time-jerk front along one curve;
-- ``catch_program`` (+ ``write_catch_outputs``): the reduced-impact catch of the 3-link arm.
+- ``catch_program`` (+ ``write_catch_outputs``): the reduced-impact catch of the 3-link arm;
+- ``simulate_program`` (+ ``write_simulation_outputs``): how the feed drives follow a table.
 
 Nothing is returned, and nothing is written, unless the dense check passed. The CLI
 (gcodetraj/cli/) only parses options, calls these and prints.
@@ -303,3 +304,54 @@ def write_catch_outputs(run: CatchRun, output: str, report_path: str | None) -> 
     write_joints_csv(run.t, run.columns, run.meta, output)
     if report_path:
         write_report(run.report, report_path)
+
+
+def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0, 0.0, 0.0), *,
+                     fit: str = "interpolate", fit_points: int | None = None, machine_path: str | None = None,
+                     table_path: str | None = None):
+    """How the feed drives of ``config.drive`` follow a setpoint table of a program ->
+    simulate.run.SimulationRun (the response at every controller tick, the actual table, the report).
+
+    ``table``: a table file (CSV or NPZ) or a Table (e.g. CompileResult.table, or one sampled from
+    a planner whose tables fail the dense check, such as planner("grid")); ``table_path`` names
+    it then. A table of `gcodetraj pareto` follows the curve fitted to a G1 chain; ``fit`` and
+    ``fit_points`` rebuild that curve as pareto did, and the contour error is measured against it.
+    Raises GcodetrajError if the table is not the program's, or a loop is unstable."""
+    from gcodetraj.emit.table_csv import read_csv
+    from gcodetraj.emit.table_npz import read_npz
+    from gcodetraj.gcode.load import load_program
+    from gcodetraj.simulate.run import simulate_table
+
+    if isinstance(table, (str, os.PathLike)):
+        table_path = os.fspath(table)
+        table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
+    program = load_program(program_path, start)
+    if not program.segments:
+        raise GcodetrajError("the program has no motion to simulate", SourceSpot(program_path))
+    mode = str(table.meta.get("mode", ""))
+    geometry = program
+    if mode.startswith("pareto"):
+        from gcodetraj.plan.pareto_path import pareto_curve
+
+        geometry = pareto_curve(program, program_path, fit, fit_points, end_rest=mode == "pareto-linear").program
+    tol = table.meta.get("tolerance_mm")
+    planner_options = config.planner if tol is None else config.planner.model_copy(update={"tolerance": float(tol)})
+    return simulate_table(geometry, table, config.drive, planner_options.tolerance_for, program_path,
+                          table_path or "<table>", machine_path)
+
+
+def write_simulation_outputs(run, output: str, report_path: str | None, plot_dir: str | None = None,
+                             program_path: str | None = None, fmt: str = "png") -> list[str]:
+    """The actual table, the report and (with ``plot_dir``) the figures; returns the figure files."""
+    from gcodetraj.emit.report import write_report
+    from gcodetraj.simulate.outputs import write_actual_csv
+
+    figures = []
+    if plot_dir:  # drawn first: a missing matplotlib fails before anything is written
+        from gcodetraj.simulate.plot import simulation_figures
+
+        figures = simulation_figures(run, program_path, plot_dir, fmt)
+    write_actual_csv(run.columns, run.meta, output)
+    if report_path:
+        write_report(run.report, report_path)
+    return figures

@@ -1,6 +1,7 @@
 """Machine limits and planner options, validated by pydantic.
 
-A machine file is TOML with a ``[limits]`` and a ``[planner]`` table (see samples/machine.toml).
+A machine file is TOML with a ``[limits]`` and a ``[planner]`` table (see samples/machine.toml),
+and for `gcodetraj simulate` a ``[drive]`` table (gcodetraj/simulate/params.py).
 Command-line flags override it. Every message names the quantity, the axis, the value and the
 accepted range.
 """
@@ -17,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 from gcodetraj.errors import ConfigError, SourceSpot
 from gcodetraj.geometry.base import PathMode, Segment
 from gcodetraj.limits import Limits
+from gcodetraj.simulate.params import DriveSection
 
 AXES = ("x", "y", "z")
 
@@ -153,6 +155,7 @@ class MachineConfig(BaseModel):
 
     limits: LimitsSection = LimitsSection()
     planner: PlannerOptions = PlannerOptions()
+    drive: DriveSection = DriveSection()  # the feed drives `gcodetraj simulate` models
 
 
 def validation_message(err: ValidationError) -> str:
@@ -182,22 +185,22 @@ def _locate(path: str, loc: tuple, at_key: bool = False) -> SourceSpot:
         lines = Path(path).read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError):
         return SourceSpot(path)
-    if len(loc) < 2:
-        return SourceSpot(path)
-    section, key = str(loc[0]), str(loc[1])
-    table = None
-    for no, text in enumerate(lines, 1):
-        bare = text.strip()
-        if bare.startswith("[") and not bare.startswith("[["):
-            table = bare.strip("[]").strip().strip('"')
-            continue
-        name, eq, _ = bare.partition("=")
-        if eq and table == section and name.strip().strip('"') == key:
-            if at_key:
-                return SourceSpot(path, no, len(text) - len(text.lstrip()) + 1, text)
-            col = text.index("=") + 1
-            col += len(text[col:]) - len(text[col:].lstrip())
-            return SourceSpot(path, no, col + 1, text)
+    # the deepest table first: ("drive", "x", "kd") is key kd of [drive.x]
+    for depth in range(len(loc) - 1, 0, -1):
+        section, key = ".".join(str(p) for p in loc[:depth]), str(loc[depth])
+        table = None
+        for no, text in enumerate(lines, 1):
+            bare = text.strip()
+            if bare.startswith("[") and not bare.startswith("[["):
+                table = ".".join(p.strip().strip('"') for p in bare.strip("[]").split("."))
+                continue
+            name, eq, _ = bare.partition("=")
+            if eq and table == section and name.strip().strip('"') == key:
+                if at_key:
+                    return SourceSpot(path, no, len(text) - len(text.lstrip()) + 1, text)
+                col = text.index("=") + 1
+                col += len(text[col:]) - len(text[col:].lstrip())
+                return SourceSpot(path, no, col + 1, text)
     return SourceSpot(path)
 
 

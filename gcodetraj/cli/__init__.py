@@ -15,6 +15,7 @@ from gcodetraj.cli.compile import compile
 from gcodetraj.cli.pareto import pareto
 from gcodetraj.cli.parse import parse
 from gcodetraj.cli.plot import plot
+from gcodetraj.cli.simulate import simulate
 from gcodetraj.cli.verify import verify
 
 
@@ -24,5 +25,5 @@ def main():
     pass
 
 
-for command in (check, parse, compile, verify, plot, pareto, catch):
+for command in (check, parse, compile, verify, plot, pareto, catch, simulate):
     main.add_command(command)
