@@ -341,7 +341,7 @@ def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0
 
 
 def write_simulation_outputs(run, output: str, report_path: str | None, plot_dir: str | None = None,
-                             program_path: str | None = None, fmt: str = "png") -> list[str]:
+                             fmt: str = "png") -> list[str]:
     """The actual table, the report and (with ``plot_dir``) the figures; returns the figure files."""
     from gcodetraj.emit.report import write_report
     from gcodetraj.simulate.outputs import write_actual_csv
@@ -350,7 +350,7 @@ def write_simulation_outputs(run, output: str, report_path: str | None, plot_dir
     if plot_dir:  # drawn first: a missing matplotlib fails before anything is written
         from gcodetraj.simulate.plot import simulation_figures
 
-        figures = simulation_figures(run, program_path, plot_dir, fmt)
+        figures = simulation_figures(run, plot_dir, fmt)
     write_actual_csv(run.columns, run.meta, output)
     if report_path:
         write_report(run.report, report_path)

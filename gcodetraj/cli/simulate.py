@@ -35,6 +35,6 @@ def simulate(program, table, output, report_path, plot_dir, fit, fit_points, mac
     config = machine_config(machine, vmax, amax, jmax, tol)
     run = simulate_program(program, table, config, start, fit=fit, fit_points=fit_points, machine_path=machine)
     output = output or os.path.splitext(table)[0] + "-actual.csv"
-    for path in write_simulation_outputs(run, output, report_path, plot_dir, program):
+    for path in write_simulation_outputs(run, output, report_path, plot_dir):
         click.echo(path, err=True)
     click.echo(run.summary(), err=True)

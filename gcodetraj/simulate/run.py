@@ -27,6 +27,8 @@ class SimulationRun:
     """The drives' response at every controller tick, the actual table's columns and header, the report."""
 
     response: Response
+    geometry: object  # the Program the contour error is measured against
+    setpoint_contour: np.ndarray  # (rows,) the setpoints' own distance to it, mm
     columns: np.ndarray  # (rows, 9): t, x, y, z, ex, ey, ez, contour, line (outputs.COLUMNS)
     meta: dict
     report: dict
@@ -83,7 +85,7 @@ def simulate_table(geometry, table, drive, tolerance, program_path: str, table_p
         "quantisation_bound_mm": {ax: quantisation_bound(d, ts) for ax, d in zip(AXES, drives)},
     }
     report["wall_time_s"] = time.perf_counter() - t0
-    return SimulationRun(response, columns, meta, report)
+    return SimulationRun(response, geometry, planned, columns, meta, report)
 
 
 def _header_spot(table_path: str, key: str) -> SourceSpot:
