@@ -294,3 +294,40 @@ def test_the_library_call_takes_a_table_object(square):
         bad = read_csv(table)
         bad.meta["source"] = "x.ngc"
         simulate_program(str(program), bad, load_machine(None))
+
+
+# -- the model's parts ---------------------------------------------------------------------------------
+
+def test_the_two_mass_mode_is_at_resonance_hz_with_its_damping():
+    from gcodetraj.simulate.model import plant
+
+    d = AxisDrive(resonance_hz=40.0, resonance_damping=0.1, viscous=0.0)
+    poles = np.linalg.eigvals(plant(d).A)
+    mode = poles[np.argmax(poles.imag)]
+    assert abs(mode) == pytest.approx(2 * math.pi * 40.0, rel=1e-9)
+    assert -mode.real / abs(mode) == pytest.approx(0.1, rel=1e-9)
+
+
+def test_a_stiff_resonance_follows_like_a_rigid_axis_and_a_soft_one_vibrates():
+    t = np.arange(1001) * 0.001
+    p = np.clip(t - 0.1, 0, None) * 20  # a velocity step: a jerk impulse
+    v = np.where(t > 0.1, 20.0, 0.0)
+    res = _run(AxisDrive(**IDEAL), t, p, v)
+    rigid, lag = res.actual[:, 0], np.abs(res.error[:, 0]).max()
+    stiff = _run(AxisDrive(**IDEAL, resonance_hz=3000.0, resonance_damping=0.7), t, p, v).actual[:, 0]
+    soft = _run(AxisDrive(**IDEAL, resonance_hz=30.0, resonance_damping=0.01), t, p, v).actual[:, 0]
+    assert np.abs(stiff - rigid).max() < 1e-3 * lag
+    assert np.abs(soft - rigid).max() > 0.2 * lag
+
+
+def test_hold_interpolation_holds_each_row_until_the_next():
+    from gcodetraj.simulate.integrate import setpoints
+
+    t = np.array([0.0, 0.001, 0.002])
+    p = np.array([[0.0, 0, 0], [1.0, 0, 0], [3.0, 0, 0]])
+    ref = Reference(t, p, np.zeros_like(p), np.zeros_like(p))
+    ticks = np.arange(11) * TS
+    held, _, _ = setpoints(ref, ticks, "hold")
+    linear, _, _ = setpoints(ref, ticks, "linear")
+    assert held[:, 0].tolist() == [0.0] * 5 + [1.0] * 5 + [3.0]
+    assert linear[:, 0] == pytest.approx([0, 0.2, 0.4, 0.6, 0.8, 1, 1.4, 1.8, 2.2, 2.6, 3])

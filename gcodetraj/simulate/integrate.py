@@ -16,8 +16,13 @@ velocity changes sign ends at zero velocity, to be released by the next one. The
 frozen sub-step is at most Fc/m h^2 per reversal (4 nm with the defaults). Without Coulomb
 friction there are no sub-steps and the loop is exact for the sampled controller.
 
-The loop runs over ticks with numpy vectorised over the moving axes; an axis whose setpoints
-never change stays exactly at rest (its encoder reads zero error) and is not stepped.
+The axes are independent: each runs its own loop over the ticks, in plain floats (a 4-state
+step is 20 multiplications; numpy's call overhead on arrays this small costs more), everything
+that depends on the setpoints alone (interpolation, feed-forward, compensation) vectorised
+beforehand. While the axis slides, a whole tick is one exact step with the friction force of
+its sign; only a tick in which the velocity reaches zero, or starts stuck, takes the sub-steps.
+An axis whose setpoints never change stays exactly at rest (its encoder reads zero error) and
+is not stepped.
 """
 
 from __future__ import annotations
