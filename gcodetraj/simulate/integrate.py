@@ -127,7 +127,7 @@ def _axis(r, ff, d: AxisDrive, ts: float, substeps: int):
     _, fc, umax = friction_per_mass(d)
     a1 = tuple(0.0 if i == 1 else float(a) for i, a in enumerate(p.A[1]))  # motor side at zero velocity
     b1 = float(p.B[1])
-    tool, q, on_error = p.tool, d.encoder_resolution, d.derivative == "error"
+    tool, q, on_error, rigid = p.tool, d.encoder_resolution, d.derivative == "error", p.rigid
     kp, kd, ki = d.kp, d.kd / ts, d.ki
     z = (0.0, 0.0, 0.0, 0.0)
     e_prev = y_prev = integral = 0.0
@@ -143,6 +143,8 @@ def _axis(r, ff, d: AxisDrive, ts: float, substeps: int):
         v = z[1]
         if fc == 0.0:
             z = _step(z, m, g, u)
+            continue
+        if v == 0.0 and rigid and abs(u) <= fc:  # held by friction the whole tick: nothing moves
             continue
         if v != 0.0:  # sliding: exact while the friction force keeps its sign over the tick
             nz = _step(z, m, g, u - math.copysign(fc, v))
