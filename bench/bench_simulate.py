@@ -47,6 +47,16 @@ from gcodetraj.plan.pareto_path import pareto_curve  # noqa: E402
 DRIVES = {"thesis": {}, "no-coulomb": {"coulomb": 0.0},
           "resonant": {"coulomb": 0.0, "resonance_hz": 25.0, "resonance_damping": 0.02}}
 THESIS = {"sshape": {"x": -17.62, "y": -25.52}, "butterfly": {"x": -13.07, "y": -11.29}}
+# Why ours may differ from the thesis's measurements, printed after each comparison.
+NOTES = {
+    "sshape": "A PD loop on a mass lags by about a/kp (+ kd j/kp^2): mean |e| follows the acceleration profile and "
+              "the constant Fc/(m kp) of uncompensated Coulomb friction, jerk matters only through a resonance. Our "
+              "linear knee is ~25 % slower than our B-spline knee (the thesis's ~3 %), so the knees are not at equal "
+              "speed; the 'same-t' point compares equal motion times. The S-shape coordinates are our reconstruction.",
+    "butterfly": "Ours is 6 % slower than the grid method (the thesis's 12 %), so both tables ask for similar "
+                 "accelerations; the grid table's jerk peaks (5x its limit) raise the lag where they occur. The "
+                 "butterfly geometry and the drive's mass and friction are ours.",
+}
 
 
 def _config(limits, gains, extra=None, **planner):
@@ -82,6 +92,7 @@ def _print_cases(study, cases, program_path, limits, gains):
             sd = {ax: 100 * (method[ax]["std_abs_mm"] / base[ax]["std_abs_mm"] - 1) for ax in ("x", "y")}
             print(f"  {drive:<10} {label} vs {cases[-1][0]}: mean |e| x {red['x']:+.2f} %, y {red['y']:+.2f} %"
                   f" (thesis x {thesis['x']:+.2f} %, y {thesis['y']:+.2f} %); std x {sd['x']:+.2f} %, y {sd['y']:+.2f} %")
+    print(f"  note: {NOTES[study]}")
 
 
 def sshape() -> None:

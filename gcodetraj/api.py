@@ -11,7 +11,9 @@
 - ``catch_program`` (+ ``write_catch_outputs``): the reduced-impact catch of the 3-link arm;
 - ``simulate_program`` (+ ``write_simulation_outputs``): how the feed drives follow a table.
 
-Nothing is returned, and nothing is written, unless the dense check passed. The CLI
+Nothing is returned, and nothing is written, unless the dense check passed (simulate_program
+reads a table that exists and checks that it belongs to the program and that the loops are
+stable: it shows what a table, even one that fails the check, would do on the machine). The CLI
 (gcodetraj/cli/) only parses options, calls these and prints.
 """
 

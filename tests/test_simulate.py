@@ -331,3 +331,17 @@ def test_hold_interpolation_holds_each_row_until_the_next():
     linear, _, _ = setpoints(ref, ticks, "linear")
     assert held[:, 0].tolist() == [0.0] * 5 + [1.0] * 5 + [3.0]
     assert linear[:, 0] == pytest.approx([0, 0.2, 0.4, 0.6, 0.8, 1, 1.4, 1.8, 2.2, 2.6, 3])
+
+
+def test_simulate_without_plot_never_imports_matplotlib(square, tmp_path):
+    import subprocess
+    import sys
+
+    program, table = square
+    code = ("import sys\nfrom click.testing import CliRunner\nfrom gcodetraj.cli import main\n"
+            f"res = CliRunner().invoke(main, ['simulate', {str(program)!r}, {str(table)!r}, '-o', "
+            f"{str(tmp_path / 'a.csv')!r}])\n"
+            "assert res.exit_code == 0, res.output\n"
+            "assert not [m for m in sys.modules if m.startswith('matplotlib')]\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
