@@ -49,7 +49,7 @@ DRIVES = {"thesis": {}, "no-coulomb": {"coulomb": 0.0},
 THESIS = {"sshape": {"x": -17.62, "y": -25.52}, "butterfly": {"x": -13.07, "y": -11.29}}
 # Why ours may differ from the thesis's measurements, printed after each comparison.
 NOTES = {
-    "sshape": "A PD loop on a mass lags by about a/kp (+ kd j/kp^2): mean |e| follows the acceleration profile and "
+    "sshape": "A PD loop on a mass lags by about a/kp - kd j/kp^2: mean |e| follows the acceleration profile and "
               "the constant Fc/(m kp) of uncompensated Coulomb friction, jerk matters only through a resonance. Our "
               "linear knee is ~25 % slower than our B-spline knee (the thesis's ~3 %), so the knees are not at equal "
               "speed; the 'same-t' point compares equal motion times. The S-shape coordinates are our reconstruction.",

@@ -345,3 +345,16 @@ def test_simulate_without_plot_never_imports_matplotlib(square, tmp_path):
             "assert not [m for m in sys.modules if m.startswith('matplotlib')]\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
+
+
+def test_a_pareto_table_is_measured_against_the_fitted_curve_it_follows(tmp_path):
+    sshape = os.path.join(os.path.dirname(__file__), "..", "samples", "sshape.ngc")
+    table = tmp_path / "lin.csv"
+    res = CliRunner().invoke(main, ["pareto", sshape, "--vmax", "80", "--amax", "500", "--jmax", "20000", "--tmax", "6",
+                                    "--reparam", "linear", "-o", str(table), "--front", str(tmp_path / "f.csv")])
+    assert res.exit_code == 0, res.output
+    res = _simulate(sshape, table, "-o", tmp_path / "a.csv", "--report", tmp_path / "r.json")
+    assert res.exit_code == 0, res.output
+    contour = json.loads((tmp_path / "r.json").read_text())["contour_error"]
+    assert contour["setpoints_max_mm"] < 1e-6  # on the fitted curve, which is mm away from the G1 polyline
+    assert 0 < contour["max_mm"] < 0.1
