@@ -309,8 +309,8 @@ def write_catch_outputs(run: CatchRun, output: str, report_path: str | None) -> 
 
 
 def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0, 0.0, 0.0), *,
-                     fit: str = "interpolate", fit_points: int | None = None, machine_path: str | None = None,
-                     table_path: str | None = None):
+                     fit: str = "interpolate", fit_points: int | None = None, tolerance: float | None = None,
+                     machine_path: str | None = None, table_path: str | None = None):
     """How the feed drives of ``config.drive`` follow a setpoint table of a program ->
     simulate.run.SimulationRun (the response at every controller tick, the actual table, the report).
 
@@ -318,6 +318,8 @@ def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0
     a planner whose tables fail the dense check, such as planner("grid")); ``table_path`` names
     it then. A table of `gcodetraj pareto` follows the curve fitted to a G1 chain; ``fit`` and
     ``fit_points`` rebuild that curve as pareto did, and the contour error is measured against it.
+    ``tolerance`` (mm): the default tolerance the table was planned with (else its tolerance_mm
+    header, else the machine's); rows more than twice their tolerance from the program are refused.
     Raises GcodetrajError if the table is not the program's, or a loop is unstable."""
     from gcodetraj.emit.table_csv import read_csv
     from gcodetraj.emit.table_npz import read_npz
@@ -336,7 +338,7 @@ def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0
         from gcodetraj.plan.pareto_path import pareto_curve
 
         geometry = pareto_curve(program, program_path, fit, fit_points, end_rest=mode == "pareto-linear").program
-    tol = table.meta.get("tolerance_mm")
+    tol = tolerance if tolerance is not None else table.meta.get("tolerance_mm")
     planner_options = config.planner if tol is None else config.planner.model_copy(update={"tolerance": float(tol)})
     return simulate_table(geometry, table, config.drive, planner_options.tolerance_for, program_path,
                           table_path or "<table>", machine_path)

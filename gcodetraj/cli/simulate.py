@@ -6,7 +6,7 @@ import os
 
 import click
 
-from gcodetraj.cli.common import machine_config, reported, with_limits
+from gcodetraj.cli.common import machine_config, reported, start_option
 
 
 @click.command(help="Simulate the feed drives of the machine file's [drive] section (default: the thesis's "
@@ -27,13 +27,17 @@ from gcodetraj.cli.common import machine_config, reported, with_limits
               help="A table of `gcodetraj pareto` on a G1 chain: the fit it used (the contour error is measured "
                    "against that curve).")
 @click.option("--fit-points", "fit_points", type=int, help="With --fit approximate: its control points.")
-@with_limits
+@click.option("--machine", "machine", type=click.Path(dir_okay=False), help="Machine file (TOML) with the [drive] section.")
+@click.option("--tol", type=click.FloatRange(min=0.0, min_open=True),
+              help="Default tolerance the table was planned with, mm (default: its tolerance_mm header).")
+@start_option
 @reported
-def simulate(program, table, output, report_path, plot_dir, fit, fit_points, machine, vmax, amax, jmax, tol, start):
+def simulate(program, table, output, report_path, plot_dir, fit, fit_points, machine, tol, start):
     from gcodetraj.api import simulate_program, write_simulation_outputs
 
-    config = machine_config(machine, vmax, amax, jmax, tol)
-    run = simulate_program(program, table, config, start, fit=fit, fit_points=fit_points, machine_path=machine)
+    config = machine_config(machine, None, None, None, None)
+    run = simulate_program(program, table, config, start, fit=fit, fit_points=fit_points, tolerance=tol,
+                           machine_path=machine)
     output = output or os.path.splitext(table)[0] + "-actual.csv"
     for path in write_simulation_outputs(run, output, report_path, plot_dir):
         click.echo(path, err=True)
