@@ -13,14 +13,15 @@ the axis moves by its exact ZOH step (model.Plant.zoh). Coulomb friction is appl
 sub-steps of ts / SUBSTEPS with the friction force frozen over each (Karnopp's model): at zero
 velocity it holds the axis while the other forces stay below Fc (stick), and a sub-step whose
 velocity changes sign ends at zero velocity, to be released by the next one. The error of a
-frozen sub-step is at most Fc/m h^2 per reversal (4 nm with the defaults). Without Coulomb
+frozen sub-step is at most Fc/m h^2 per reversal (0.5 nm with the defaults). Without Coulomb
 friction there are no sub-steps and the loop is exact for the sampled controller.
 
 The axes are independent: each runs its own loop over the ticks, in plain floats (a 4-state
 step is 20 multiplications; numpy's call overhead on arrays this small costs more), everything
 that depends on the setpoints alone (interpolation, feed-forward, compensation) vectorised
 beforehand. While the axis slides, a whole tick is one exact step with the friction force of
-its sign; only a tick in which the velocity reaches zero, or starts stuck, takes the sub-steps.
+its sign; only a tick in which the velocity reaches zero, or starts stuck, takes the sub-steps
+(a tick that a rigid axis starts stuck with the command below Fc/m is skipped: nothing moves).
 An axis whose setpoints never change stays exactly at rest (its encoder reads zero error) and
 is not stepped.
 """
@@ -35,7 +36,7 @@ import numpy as np
 from gcodetraj.simulate.model import friction_per_mass, plant
 from gcodetraj.simulate.params import AxisDrive
 
-SUBSTEPS = 4  # friction sub-steps a controller tick when some axis has Coulomb friction
+SUBSTEPS = 4  # friction sub-steps of a controller tick in which the velocity reaches zero
 
 
 @dataclass(frozen=True)
