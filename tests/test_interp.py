@@ -13,6 +13,7 @@ import pytest
 from gcodetraj.errors import GcodeSemanticError, GcodetrajError, ProgramErrors, UnsupportedFeature
 from gcodetraj.gcode.interpret import interpret
 from gcodetraj.gcode.load import load_program
+from gcodetraj.gcode.options import GcodeOptions
 from gcodetraj.gcode.parse import parse_program
 from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Dwell, Event, PathMode, Segment, Stop
@@ -20,8 +21,8 @@ from gcodetraj.geometry.line import Line
 from gcodetraj.geometry.spline import Spline
 
 
-def run(text: str, start=(0.0, 0.0, 0.0)):
-    return interpret(parse_program(text, "t.ngc"), "t.ngc", start)
+def run(text: str, start=(0.0, 0.0, 0.0), options=None):
+    return interpret(parse_program(text, "t.ngc"), "t.ngc", start, options)
 
 
 def segments(text: str, start=(0.0, 0.0, 0.0)) -> list[Segment]:
@@ -39,8 +40,8 @@ def error(text: str) -> GcodetrajError:
     return e
 
 
-def ends(text: str) -> list[list[float]]:
-    return [s.end.tolist() for s in segments(text)]
+def ends(text: str, options=None) -> list[list[float]]:
+    return [s.end.tolist() for s in run(text, options=options).segments]
 
 
 # ---- units, distance modes, offsets --------------------------------------------------------
@@ -279,19 +280,18 @@ def test_g80_next_to_another_motion_is_ignored():
 @pytest.mark.parametrize("text, feature, col", [
     ("G41 D1 G1 X1 F1", "cutter radius compensation (G41)", 1),
     ("G42.1 D1", "dynamic cutter radius compensation (G42.1)", 1),
-    ("G81 X1 Y1 Z-1 R1", "canned cycles (G81)", 1),
     ("G93 G1 X1 F1", "inverse-time feed (G93)", 1),
     ("G95", "feed per revolution (G95)", 1),
     ("G38.2 Z-1 F1", "probing (G38.2)", 1),
     ("G33 Z-1 K1", "spindle-synchronised motion (G33)", 1),
     ("G0 X1 A5", "rotary/extra axis words (A)", 7),
     ("G1 @1 ^30 F1", "polar coordinates (@)", 4),
-    ("o100 sub", "O-word control flow (o100 sub)", 1),
-    ("M98 P100", "subroutine calls (M98)", 1),
     ("M66 P1", "digital/analog I/O (M66)", 1),
-    ("G10 L1 P1 R1", "tool table changes (G10 L1)", 1),
-    ("G10 L2 P1 R30", "coordinate system rotation (G10 L2 R)", 11),
     ("G7", "lathe diameter mode (G7)", 1),
+    ("G76 P0.05 Z-1 I-0.07 J0.01 K0.04", "threading cycle (G76)", 1),
+    ("G33.1 Z-1 K1", "rigid tapping (G33.1)", 1),
+    ("G88 X1 Y1 Z-1 R1 P1", "G88 boring with a manual retract (the operator moves the tool, "
+                            "which a setpoint table cannot hold)", 1),
     ("F1\nG5.2 X1 Y1 Z1 P1", "out-of-plane motion in a G5.2 NURBS block (Z)", 12),
 ])
 def test_unsupported_features_are_named(text, feature, col):
@@ -302,7 +302,7 @@ def test_unsupported_features_are_named(text, feature, col):
 
 
 def test_modal_continuation_of_an_unsupported_cycle_is_unsupported_too():
-    e = errors("G81 X1 Y1 Z-1 R1\nX2\nX3")
+    e = errors("G88 X1 Y1 Z-1 R1 P1\nX2\nX3")
     assert [(x.spot.line, type(x)) for x in e] == [(i, UnsupportedFeature) for i in (1, 2, 3)]
 
 
@@ -351,7 +351,8 @@ def test_path_control_modes():
 
 
 def test_percent_block_delete_and_program_end():
-    assert ends("%\nG0 X1\n/G0 X9\n%\nG0 X2") == [[1, 0, 0]]
+    assert ends("%\nG0 X1\n/G0 X9\n%\nG0 X2") == [[1, 0, 0], [9, 0, 0]]  # block delete off
+    assert ends("%\nG0 X1\n/G0 X9\n%\nG0 X2", GcodeOptions(block_delete=True)) == [[1, 0, 0]]
     assert ends("G0 X1\n%\nG0 X2") == [[1, 0, 0], [2, 0, 0]]  # '%' only ends a '%' program
     assert ends("G0 X1\nM2\nG1 X2") == [[1, 0, 0]]
 

@@ -244,7 +244,7 @@ def test_o_words_are_parsed_for_the_interpreter_to_reject():
         ("G1 X[1 EQ ]", 11, "expected a value after 'EQ', found ']'"),
         ("G1 X[ATAN[1]]", 13, "ATAN takes two arguments, ATAN[y]/[x]: expected '/', found ']'"),
         ("G1 X[SIN 30]", 10, "expected '[' after 'SIN', found '30'"),
-        ("o100", 5, "expected an O-word command (sub, endsub, call,"),
+        ("o100 bogus", 6, "expected an O-word command (sub, endsub, call,"),
         ("o100 sub x", 10, "only [arguments] and comments may follow an O-word command"),
         ("% x", 3, "'%' must be alone on its line, found 'x'"),
         ("G1 X1 !", 7, "bad character '!'"),
@@ -502,6 +502,8 @@ def test_every_corpus_program_parses_without_errors():
     blocks = 0
     for path in programs:
         parsed = parse_program(read_program(path), path.name)
+        if path.parent.name == "bad" and path.name.startswith("exists-"):
+            continue  # LinuxCNC's tests of bad EXISTS[] syntax
         assert [str(e) for e in parsed.errors] == [], path
         blocks += len(parsed.blocks)
     assert blocks > 300_000

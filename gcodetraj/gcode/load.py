@@ -6,6 +6,7 @@ import os
 
 from gcodetraj.errors import GcodetrajError, SourceSpot
 from gcodetraj.gcode.interpret import interpret
+from gcodetraj.gcode.options import GcodeOptions
 from gcodetraj.gcode.parse import parse_program
 from gcodetraj.geometry.base import Program
 
@@ -35,7 +36,7 @@ def read_text(path) -> str:
     return text
 
 
-def load_program(path, start=(0.0, 0.0, 0.0)) -> Program:
+def load_program(path, start=(0.0, 0.0, 0.0), options: GcodeOptions | None = None) -> Program:
     """Read, parse and interpret one G-code file; raises ProgramErrors with all its errors."""
     name = os.fspath(path)
-    return interpret(parse_program(read_text(name), name), name, start)
+    return interpret(parse_program(read_text(name), name), name, start, options)

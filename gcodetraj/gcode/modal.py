@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gcodetraj.errors import GcodeSemanticError, GcodetrajError, UnsupportedFeature
+from gcodetraj.gcode.codes import CANNED_CYCLES, g_name
 
 # group numbers as in rs274ngc's block->g_modes / m_modes
 G_GROUPS = {
@@ -33,7 +34,6 @@ G_GROUPS = {
 
 G_BY_VALUE = {code / 10: code for code in G_GROUPS}  # exact values, read without rounding
 
-_CYCLES = "canned cycles"
 UNSUPPORTED_G = {
     62: "G6.2 NURBS",
     70: "lathe diameter mode",
@@ -42,11 +42,12 @@ UNSUPPORTED_G = {
     382: "probing", 383: "probing", 384: "probing", 385: "probing",
     410: "cutter radius compensation", 420: "cutter radius compensation",
     411: "dynamic cutter radius compensation", 421: "dynamic cutter radius compensation",
-    431: "dynamic tool length offset", 432: "additional tool length offset",
+    432: "additional tool length offset",
     700: "lathe finishing cycle", 710: "lathe roughing cycles", 711: "lathe roughing cycles",
     712: "lathe roughing cycles", 720: "lathe roughing cycles", 721: "lathe roughing cycles",
-    722: "lathe roughing cycles", 730: _CYCLES, 740: _CYCLES, 760: "threading cycle",
-    **dict.fromkeys((810, 820, 830, 840, 850, 860, 870, 880, 890), _CYCLES),
+    722: "lathe roughing cycles", 760: "threading cycle",
+    880: "G88 boring with a manual retract (the operator moves the tool, which a setpoint "
+         "table cannot hold)",
     930: "inverse-time feed", 950: "feed per revolution",
 }
 
@@ -62,12 +63,10 @@ M_GROUPS = {
     98: 4, 99: 4,
 }
 UNSUPPORTED_M = {
-    98: "subroutine calls", 99: "subroutine returns",
-    19: "spindle orientation", 61: "setting the tool number",
+    19: "spindle orientation",
     **dict.fromkeys((50, 51, 52, 53), "override control"),
     **dict.fromkeys((62, 63, 64, 65, 66, 67, 68), "digital/analog I/O"),
     **dict.fromkeys((70, 71, 72, 73), "modal state save/restore"),
-    **dict.fromkeys(range(100, 200), "user M codes"),
 }
 MAX_M_CODES = 4
 INTEGER_TOLERANCE = 1e-4  # read_integer_value
@@ -79,10 +78,6 @@ AXIS_COVETING = (100, 280, 300, 520, 920)
 # words this tool does not handle at all
 UNSUPPORTED_WORDS = {"@": "polar coordinates", "^": "polar coordinates", "E": "E words",
                      "$": "spindle selection"}
-
-
-def g_name(code: int) -> str:
-    return f"G{code // 10}" if code % 10 == 0 else f"G{code // 10}.{code % 10}"
 
 
 class BlockError(Exception):
@@ -188,23 +183,27 @@ def sort_words(block: Block, letter: str, value: float, col: int) -> None:
             block.extra_axis = letter
 
 
-def reject_unsupported(block: Block) -> None:
+def reject_unsupported(block: Block, motion_mode: int | None = None) -> None:
     """Valid G-code this tool does not handle: a clean UnsupportedFeature, checked first.
     Offsets for extra axes (G10, G92, G52) are accepted and ignored."""
     if block.unsupported is not None:
         raise block.unsupported
     if block.extra_axis is not None and block.g.get(0, (None,))[0] not in (100, 920, 520):
         letter = block.extra_axis
+        motion = block.g.get(1, (motion_mode,))[0]
+        if letter in "ABC" and motion in CANNED_CYCLES:
+            raise BlockError(f"Cannot put a{'n' if letter == 'A' else ''} {letter.lower()} in "
+                             "canned cycle", block.col(letter))
         raise unsupported(f"rotary/extra axis words ({letter})", block.col(letter))
 
 
 def decide_motion(block: Block, motion_mode: int | None) -> None:
     """Which motion the block performs, and the axis-word rules (enhance_block); a modal
-    continuation of an unsupported motion (say, G81 drilling) is unsupported too."""
+    continuation of an unsupported motion is unsupported too."""
     words = block.words
     has_axes = "X" in words or "Y" in words or "Z" in words or block.extra_axis is not None
     mode0 = block.g.get(0, (None,))[0]
-    covets = mode0 in AXIS_COVETING
+    covets = mode0 in AXIS_COVETING or block.g.get(8, (None,))[0] == 431
     mode1 = block.g.get(1)
     if mode1 is not None:
         code, col = mode1
@@ -294,13 +293,15 @@ def check_other_codes(block: Block) -> None:
                     "J": "G2, G3, G5, G5.1, G10, G76 or G87",
                     "K": "G2, G3, G33, G33.1, G76, or G87"}[letter]
             raise BlockError(f"{letter} word with no {uses} to use it", block.col(letter))
-    if "L" in words and not (810 <= (motion or 0) <= 890) and motion not in (760, 52, 730) \
-            and mode0 != 100 and g7 not in (410, 411, 420, 421):
+    m_stop = block.m.get(4, (None,))[0]
+    user_m = 10 in block.m
+    if "L" in words and not (810 <= (motion or 0) <= 890) and motion not in (760, 52, 730, 740) \
+            and mode0 != 100 and g7 not in (410, 411, 420, 421) and m_stop != 98:
         raise BlockError("L word with no G10, cutter compensation, canned cycle, digital/analog "
                          "input, or NURBS code", block.col("L"))
     if "P" in words:
-        if mode0 not in (100, 40) and g13 != 640 and \
-                motion not in (760, 820, 860, 880, 890, 50, 52, 20, 30):
+        if mode0 not in (100, 40) and g13 != 640 and m_stop != 98 and not user_m and \
+                motion not in (760, 820, 840, 740, 860, 880, 890, 50, 52, 20, 30):
             raise BlockError("P word with no G2 G3 G4 G10 G64 G5 G5.2 G76 G82 G86 G88 G89"
                              " or M50 M51 M52 M53 M62 M63 M64 M65 M66 or user M code to use it",
                              block.col("P"))
@@ -310,7 +311,8 @@ def check_other_codes(block: Block) -> None:
                 raise BlockError("P value not an integer with M19 G2 or G3", block.col("P"))
             if round(p) < 1:
                 raise BlockError("P value should be 1 or greater with G2 or G3", block.col("P"))
-    if "Q" in words and motion not in (830, 730, 50, 760) and mode0 != 100 and g13 != 640:
+    if "Q" in words and motion not in (830, 730, 50, 760) and mode0 != 100 and g13 != 640 \
+            and not user_m and block.m.get(6, (None,))[0] != 61:
         raise BlockError("Q word with no G5, G10, G64, G73, G76, G83, M19, M66, M67, M68 or user M "
                          "code that uses it", block.col("Q"))
     if "R" in words and motion not in (20, 30, 760, 730) and not (810 <= (motion or 0) <= 890) \

@@ -62,7 +62,8 @@ class RawBlock:
     words: list[RawWord] = field(default_factory=list)
     assignments: list[Assignment] = field(default_factory=list)
     comments: list[str] = field(default_factory=list)  # text inside ( ) or after ;
-    o_word: str | None = None  # e.g. "o100 sub", "o<name> call"
+    o_word: str | None = None  # e.g. "o100 sub", "o<name> call", "o1" (Fanuc program)
+    o_args: list = field(default_factory=list)  # the [expressions] after an O-word command
     percent: bool = False
 
 
@@ -229,6 +230,11 @@ def _fast_reader():
 # ---------------------------------------------------------------------------- lark path
 
 
+@dataclass(slots=True)
+class _OArg:
+    value: float | Expr
+
+
 class _BlockBuilder(Transformer_NonRecursive):
     """Turns one line's parse tree into a RawBlock (non-recursive: trees may be deep)."""
 
@@ -269,9 +275,9 @@ class _BlockBuilder(Transformer_NonRecursive):
         return b
 
     def o_block(self, children) -> RawBlock:
-        slash, line_number, (o_word, comments) = children
+        slash, line_number, (o_word, args, comments) = children
         return RawBlock(self.line, self.text, slash is not None, line_number,
-                        comments=comments, o_word=o_word)
+                        comments=comments, o_word=o_word, o_args=args)
 
     def line_number(self, children) -> float:
         return children[1]
@@ -290,7 +296,10 @@ class _BlockBuilder(Transformer_NonRecursive):
         (token,) = children
         return token[1:] if token.type == "SEMI_COMMENT" else token[1:-1]
 
-    def o_word(self, children) -> tuple[str, list[str]]:
+    def o_arg(self, children) -> _OArg:
+        return _OArg(children[0])
+
+    def o_word(self, children) -> tuple[str, list, list[str]]:
         o_letter, label, command, *rest = children
         if isinstance(label, float):
             index = round(label)
@@ -301,7 +310,10 @@ class _BlockBuilder(Transformer_NonRecursive):
         else:
             label = f"<{label}>"
         comments = [r for r in rest if isinstance(r, str)]
-        return f"o{label} {command.lower()}", comments
+        args = [r.value for r in rest if isinstance(r, _OArg)]
+        if command is None:
+            return f"o{label}", args, comments
+        return f"o{label} {command.lower()}", args, comments
 
     def binary(self, children) -> Binary:
         left, op, right = children

@@ -132,6 +132,8 @@ class Program:
     file: str
     start: np.ndarray
     items: list = field(default_factory=list)  # Segment | Dwell | Stop | Event
+    notes: list = field(default_factory=list)  # "file:line: note: ..." (read and ignored)
+    messages: list = field(default_factory=list)  # (file, line, text) of (MSG/DEBUG/PRINT,..)
 
     @property
     def segments(self) -> list[Segment]:
