@@ -290,8 +290,8 @@ def test_g80_next_to_another_motion_is_ignored():
     ("G7", "lathe diameter mode (G7)", 1),
     ("G76 P0.05 Z-1 I-0.07 J0.01 K0.04", "threading cycle (G76)", 1),
     ("G33.1 Z-1 K1", "rigid tapping (G33.1)", 1),
-    ("G88 X1 Y1 Z-1 R1 P1", "G88 boring with a manual retract (the operator moves the tool, "
-                            "which a setpoint table cannot hold)", 1),
+    ("G88 X1 Y1 Z-1 R1 P1", "boring with a manual retract, which a setpoint table cannot hold "
+                            "(G88)", 1),
     ("F1\nG5.2 X1 Y1 Z1 P1", "out-of-plane motion in a G5.2 NURBS block (Z)", 12),
 ])
 def test_unsupported_features_are_named(text, feature, col):

@@ -42,6 +42,7 @@ def expand(interp, text: str) -> str:
         if isinstance(key, str) and key not in interp.params:
             out.append("######")
             continue
-        out.append(fmt % interp.params.get(key, 0.0))
+        value = interp.params.get(key, 0.0)
+        out.append(fmt % (0.0 if abs(value) < 1e-12 else value))  # no "-0.000000" from rounding
     out.append(text[pos:])
     return "".join(out)

@@ -1,4 +1,4 @@
-"""Canned cycles G73, G74, G81-G87, G89, expanded into rapids, feeds, dwells and spindle
+"""Canned cycles G73, G74, G81-G87, G89 (G88's manual retract is refused), expanded into rapids, feeds, dwells and spindle
 events as rs274ngc's convert_cycle_xy/_zx/_yz and convert_cycle_g8x do (interp_cycles.cc).
 
 A cycle works in three coordinates of the program (its units, the active system): ``aa`` and
@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from gcodetraj.gcode import codes as C
-from gcodetraj.gcode.modal import Block, BlockError, unsupported
+from gcodetraj.gcode.modal import Block, BlockError
 from gcodetraj.geometry.base import Dwell, Event, PathControl, PathMode
 
 # program axis index of aa, bb, cc per plane, and their letters
@@ -44,9 +44,6 @@ class CycleMemory:
 
 def run_cycle(interp, b: Block, code: int, previous_mode: int | None) -> None:
     """One canned-cycle block (all its L repeats)."""
-    if code == C.G_88:
-        raise unsupported("G88 boring with a manual retract (the operator moves the tool, "
-                          "which a setpoint table cannot hold)", b.g_col(C.GROUP_MOTION))
     col = b.g_col(C.GROUP_MOTION)
     if interp.feed == 0.0:
         raise BlockError("Cannot feed with zero feed rate", col)

@@ -42,7 +42,7 @@ def split_o_word(o_word: str) -> tuple[str, str]:
 
 
 def label_text(label: str) -> str:
-    return f"O{label}" if label.startswith("<") else f"O{label}"
+    return f"O{label}"
 
 
 @dataclass
@@ -66,9 +66,12 @@ def index_unit(file: str, blocks: list) -> Unit:
 
     def error(i: int, message: str) -> None:
         raw = blocks[i]
-        unit.errors.append(GcodeSemanticError(message, SourceSpot(file, raw.line, 1, raw.text)))
+        col = len(raw.text) - len(raw.text.lstrip()) + 1
+        unit.errors.append(GcodeSemanticError(message, SourceSpot(file, raw.line, col, raw.text)))
 
     for i, raw in enumerate(blocks):
+        if unit.errors:  # as LinuxCNC, stop at the first: the rest is read out of context
+            return unit
         if raw.o_word is None:
             continue
         label, command = split_o_word(raw.o_word)

@@ -117,7 +117,8 @@ class Interpreter:
             try:
                 self.run_block(raw, frame)
             except BlockError as e:
-                self.fail(frame, raw, e.kind(e.message, self.spot(frame, raw, e.col or _first_col(raw))))
+                col = _first_col(raw) if raw.o_word is not None or not e.col else e.col
+                self.fail(frame, raw, e.kind(e.message, self.spot(frame, raw, col)))
             except BudgetExceeded as e:
                 self.errors.append(e)
                 break
@@ -158,8 +159,8 @@ class Interpreter:
             return
         block = self.read(raw)
         try:
-            modal.reject_unsupported(block, self.motion_mode)
             modal.decide_motion(block, self.motion_mode)
+            modal.reject_unsupported(block, self.motion_mode)
             modal.check_g_codes(block, self.incremental)
             modal.check_other_codes(block)
         except BlockError:
@@ -349,18 +350,23 @@ class Interpreter:
             for axis, v in given.items():
                 tool.offset[axis] = v
         elif given:
+            # the current point in the destination system (L11: G59.3) without any tool
+            # offset, minus the value given, in the system's rotated axes (convert_setup_tool)
             off = self.offsets
-            saved_tool, saved_system = list(off.tool), off.system
-            program = off.to_program(self.pos)
+            saved_tool, saved_system = off.tool, off.system
             off.tool = [0.0, 0.0, 0.0]
+            off.select(8 if l_word == 11 else saved_system)
+            here, angle = off.to_program(self.pos), off.rotation[off.system]
             if l_word == 11:
-                off.system = 8
-            off.select(off.system)
-            want = [given.get(i, program[i]) for i in range(3)]
-            reached = off.to_machine(want)
+                here = [here[i] + off.axis[i] for i in range(3)]  # G92 does not move a fixture
             off.tool = saved_tool
             off.select(saved_system)
-            tool.offset = [self.pos[i] - reached[i] for i in range(3)]
+            c, s = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+            old = tool.offset
+            local = [c * old[0] + s * old[1], -s * old[0] + c * old[1], old[2]]
+            for axis, v in given.items():
+                local[axis] = here[axis] - v
+            tool.offset = [c * local[0] - s * local[1], s * local[0] + c * local[1], local[2]]
         if "R" in b.words:
             tool.diameter = 2.0 * b.words["R"][0] * self.scale
         if self.tool is not None and round(self.tool) == number:
@@ -594,7 +600,7 @@ class Interpreter:
 
 def _first_col(raw) -> int:
     cols = [items[0].col for items in (raw.words, raw.assignments) if items]
-    return min(cols) if cols else 1
+    return min(cols) if cols else len(raw.text) - len(raw.text.lstrip()) + 1
 
 
 def interpret(parsed, filename: str, start=(0.0, 0.0, 0.0),

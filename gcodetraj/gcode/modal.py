@@ -46,8 +46,7 @@ UNSUPPORTED_G = {
     700: "lathe finishing cycle", 710: "lathe roughing cycles", 711: "lathe roughing cycles",
     712: "lathe roughing cycles", 720: "lathe roughing cycles", 721: "lathe roughing cycles",
     722: "lathe roughing cycles", 760: "threading cycle",
-    880: "G88 boring with a manual retract (the operator moves the tool, which a setpoint "
-         "table cannot hold)",
+    880: "boring with a manual retract, which a setpoint table cannot hold",
     930: "inverse-time feed", 950: "feed per revolution",
 }
 
@@ -73,6 +72,7 @@ INTEGER_TOLERANCE = 1e-4  # read_integer_value
 
 AXES = "XYZ"
 OTHER_AXES = "ABCUVW"
+PROBES = (382, 383, 384, 385)
 # G codes whose block axis words belong to them rather than to a motion
 AXIS_COVETING = (100, 280, 300, 520, 920)
 # words this tool does not handle at all
@@ -216,6 +216,8 @@ def decide_motion(block: Block, motion_mode: int | None) -> None:
             if covets:
                 raise BlockError("Cannot use two g codes that both use axis values", col)
             if not has_axes and code not in (0, 10, 20, 30, 52):
+                if code in UNSUPPORTED_G and code not in PROBES:  # G6.2 K.. needs none
+                    raise unsupported(f"{UNSUPPORTED_G[code]} ({g_name(code)})", col)
                 raise BlockError("All axes missing with motion code", col)
         block.motion = code
     elif covets:

@@ -82,8 +82,9 @@ def system_parameter(interp, number: int) -> float:
         return interp.program_position()[number - 5420]
     if number == 5400:
         return float(interp.tool or 0)
-    if 5401 <= number <= 5403:
-        return interp.tool_offset[number - 5401] / s
+    if 5401 <= number <= 5403:  # the table entry of the tool in the spindle
+        tool = interp.tools.get(int(interp.tool or 0))
+        return tool.offset[number - 5401] / s if tool else 0.0
     if number == 5410:
         return interp.tool_diameter / s
     return 0.0
