@@ -77,6 +77,7 @@ def _report(program, config, plan, table, check, wall) -> dict:
         "solver": {"pieces": plan.stats.pieces, "windows": plan.stats.windows,
                    "lp_solves": plan.stats.lp_solves, "fallbacks": plan.stats.fallbacks},
         "verify": {c.name: {"ok": c.ok, "worst_ratio": c.worst_ratio, "where": c.where} for c in check.checks},
+        "notes": list(program.notes),  # what the interpreter read and ignored, or assumed
         "wall_time_s": wall,
     }
 
@@ -124,7 +125,7 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     if mode not in MODES:
         raise GcodetrajError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
     t0 = time.perf_counter()
-    program = load_program(path, start)
+    program = load_program(path, start, config.gcode_options())
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
     plan = _plan(program, config, mode, progress)
@@ -164,6 +165,6 @@ def verify_file(program_path: str, table_path: str, config: MachineConfig, start
     from gcodetraj.plan.pieces import tolerance_of
     from gcodetraj.verify import verify_table
 
-    program = load_program(program_path, start)
+    program = load_program(program_path, start, config.gcode_options())
     table = read_npz(table_path) if table_path.endswith(".npz") else read_csv(table_path)
     return verify_table(table, program, verification_limits(config), tolerance_of(config.planner))

@@ -87,11 +87,56 @@ def with_limits(fn):
     return fn
 
 
-def _config(machine, vmax, amax, jmax, tol, period=None, spans=None):
+# ---- how programs are read (LinuxCNC's INI and tool table); [gcode] in the machine file
+gcode_options = [
+    click.option("--block-delete", is_flag=True, default=None,
+                 help="Skip lines starting with '/' (LinuxCNC's block delete switch; off by default)."),
+    click.option("--tool-table", type=click.Path(dir_okay=False),
+                 help="LinuxCNC tool table (T1 P1 Z1.5 D0.25 ;comment, mm) for T, M6, G43 H, G10 L1."),
+    click.option("--subroutine-path", multiple=True, type=click.Path(file_okay=False),
+                 help="Folder where o<name> call finds name.ngc (repeatable; the program's own "
+                      "folder is searched last)."),
+]
+
+
+def _gcode_overrides(block_delete, tool_table, subroutine_path) -> dict:
+    return {"block_delete": block_delete,
+            "tool_table": os.path.abspath(tool_table) if tool_table else None,
+            "subroutine_path": tuple(os.path.abspath(p) for p in subroutine_path) or None}
+
+
+def _config(machine, vmax, amax, jmax, tol, period=None, spans=None, block_delete=None,
+            tool_table=None, subroutine_path=()):
     from gcodetraj.config import load_machine
 
     return load_machine(machine, {"limits": {"vmax": vmax, "amax": amax, "jmax": jmax},
-                                  "planner": {"tolerance": tol, "period": period, "exact_spans": spans}})
+                                  "planner": {"tolerance": tol, "period": period, "exact_spans": spans},
+                                  "gcode": _gcode_overrides(block_delete, tool_table, subroutine_path)})
+
+
+def _program_options(machine, block_delete, tool_table, subroutine_path):
+    """check / parse: the [gcode] options of the machine file, flags over them."""
+    from gcodetraj.config import load_machine
+
+    config = load_machine(machine, {"gcode": _gcode_overrides(block_delete, tool_table, subroutine_path)})
+    return config.gcode_options()
+
+
+def with_gcode_options(fn):
+    for opt in reversed(gcode_options):
+        fn = opt(fn)
+    return fn
+
+
+def with_program_options(fn):
+    fn = click.option("--machine", type=click.Path(dir_okay=False),
+                      help="Machine file (TOML); its [gcode] table is read.")(fn)
+    return with_gcode_options(fn)
+
+
+def _echo_notes(program) -> None:
+    for note in program.notes:
+        click.echo(note, err=True)
 
 
 @click.group(help="Compile CNC G-code into time-optimal, jerk-limited setpoint tables.\n\n" + DEFAULTS_HELP)
@@ -103,11 +148,14 @@ def main():
 @main.command(help="Parse and interpret PROGRAM; report every error as FILE:LINE:COL.")
 @click.argument("program", type=click.Path())
 @click.option("--start", callback=_start, help="Machine position at program start, X,Y,Z (mm).")
+@with_program_options
 @_reported
-def check(program, start):
+def check(program, start, machine, block_delete, tool_table, subroutine_path):
     from gcodetraj.gcode.load import load_program
 
-    prog = load_program(program, start)
+    options = _program_options(machine, block_delete, tool_table, subroutine_path)
+    prog = load_program(program, start, options)
+    _echo_notes(prog)
     click.echo(f"{program}: ok, {len(prog.segments)} motion segments")
 
 
@@ -115,12 +163,15 @@ def check(program, start):
 @click.argument("program", type=click.Path())
 @click.option("--format", "fmt", type=click.Choice(["jsonl", "text"]), default="jsonl", show_default=True)
 @click.option("--start", callback=_start, help="Machine position at program start, X,Y,Z (mm).")
+@with_program_options
 @_reported
-def parse(program, fmt, start):
+def parse(program, fmt, start, machine, block_delete, tool_table, subroutine_path):
     from gcodetraj.gcode.load import load_program
     from gcodetraj.geometry.records import item_record
 
-    prog = load_program(program, start)
+    options = _program_options(machine, block_delete, tool_table, subroutine_path)
+    prog = load_program(program, start, options)
+    _echo_notes(prog)
     out = sys.stdout
     for item in prog.items:
         rec = item_record(item)
@@ -179,6 +230,7 @@ def _columns(ctx, param, value):
 @click.argument("programs", metavar="PROGRAM...", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "output", help="Output table, or directory with several programs (see above).")
 @with_limits
+@with_gcode_options
 @click.option("--period", type=float, help="Servo period, s (default 0.001).")
 @click.option("--format", "fmt", type=click.Choice(["csv", "npz", "halstreamer"]),
               help="Table format (default: npz if -o ends in .npz, else csv).")
@@ -196,8 +248,8 @@ def _columns(ctx, param, value):
                                         "(default: [planner] exact_spans, else from the piece's length and turning).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 @_reported
-def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt, columns, report_path,
-            workers, scheduler, mode, spans, quiet):
+def compile(programs, output, machine, vmax, amax, jmax, tol, start, block_delete, tool_table,
+            subroutine_path, period, fmt, columns, report_path, workers, scheduler, mode, spans, quiet):
     from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
     from gcodetraj.progress import progress_bar, wanted
 
@@ -207,7 +259,8 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
         raise click.UsageError("--columns goes with --format halstreamer")
     if scheduler and output == "-":
         raise click.UsageError("-o - (standard output) cannot be used with --scheduler")
-    config = _config(machine, vmax, amax, jmax, tol, period, spans)
+    config = _config(machine, vmax, amax, jmax, tol, period, spans, block_delete, tool_table,
+                     subroutine_path)
     try:
         jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"), mode)
     except BatchUsageError as e:
@@ -235,11 +288,14 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
 @click.argument("program", type=click.Path())
 @click.argument("table", type=click.Path())
 @with_limits
+@with_gcode_options
 @_reported
-def verify(program, table, machine, vmax, amax, jmax, tol, start):
+def verify(program, table, machine, vmax, amax, jmax, tol, start, block_delete, tool_table,
+           subroutine_path):
     from gcodetraj.api import verify_file
 
-    config = _config(machine, vmax, amax, jmax, tol)
+    config = _config(machine, vmax, amax, jmax, tol, None, None, block_delete, tool_table,
+                     subroutine_path)
     result = verify_file(program, table, config, start)
     click.echo(result.summary())
     sys.exit(0 if result.ok else 1)

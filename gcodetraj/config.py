@@ -135,11 +135,46 @@ class PlannerOptions(BaseModel):
         return v
 
 
+class GcodeSection(BaseModel):
+    """How programs are read ([gcode]): LinuxCNC's block delete switch, its tool table and
+    SUBROUTINE_PATH. Relative paths in a machine file are relative to that file."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    block_delete: bool = False
+    tool_table: str | None = None
+    subroutine_path: tuple[str, ...] = ()
+
+
 class MachineConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     limits: Limits = Limits()
     planner: PlannerOptions = PlannerOptions()
+    gcode: GcodeSection = GcodeSection()
+
+    def gcode_options(self):
+        """The options gcode/load.py reads programs with."""
+        from gcodetraj.gcode.options import GcodeOptions
+
+        g = self.gcode
+        return GcodeOptions(block_delete=g.block_delete, tool_table=g.tool_table,
+                            subroutine_path=g.subroutine_path)
+
+
+def _gcode_paths_from(path: str, data: dict) -> None:
+    """[gcode] paths in a machine file are relative to the file, as LinuxCNC's INI paths."""
+    section = data.get("gcode")
+    if not isinstance(section, dict):
+        return
+    home = Path(path).resolve().parent
+    if isinstance(section.get("tool_table"), str):
+        section["tool_table"] = str(home / section["tool_table"])
+    if isinstance(section.get("subroutine_path"), list):
+        section["subroutine_path"] = [str(home / p) if isinstance(p, str) else p
+                                      for p in section["subroutine_path"]]
+    elif isinstance(section.get("subroutine_path"), str):
+        section["subroutine_path"] = [str(home / section["subroutine_path"])]
 
 
 def _first_message(err: ValidationError) -> str:
@@ -193,6 +228,8 @@ def load_machine(path: str | None, overrides: dict | None = None) -> MachineConf
     A bad value is reported at its place: ``FILE:LINE:COL`` in the machine file, or
     ``<command line>`` when a flag gave it."""
     data: dict = read_toml(path, "machine file") if path is not None else {}
+    if path is not None:
+        _gcode_paths_from(path, data)
     flagged = set()
     for section, values in (overrides or {}).items():
         merged = dict(data.get(section, {}))

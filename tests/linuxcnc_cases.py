@@ -8,11 +8,15 @@ test needs them a tool table `test.tbl` (run as `rs274 -t test.tbl`) or a `test.
 from __future__ import annotations
 
 import configparser
+import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 from gcodetraj.gcode.options import GcodeOptions
+from gcodetraj.geometry.arc import PLANE_AXES
+from gcodetraj.geometry.base import Segment
 
 REPO = Path(__file__).resolve().parents[1]
 CORPUS = Path(os.environ.get("GCODETRAJ_CORPUS", REPO.parent / "shared" / "corpus"))
@@ -51,3 +55,115 @@ def cases() -> dict[str, tuple[Path, Path]]:
         if expected.exists():
             out[f"interp/good/{program.stem}"] = (program, expected)
     return out
+
+
+# ---- LinuxCNC canonical output (src/emc/sai/saicanon.cc, four decimals) --------------------
+
+CALL = re.compile(r"^\s*(?:\d+\s+)?N\S*\s+([A-Z_0-9]+)\((.*)\)\s*$")
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+_PLANES = {"CANON_PLANE_XY": "G17", "CANON_PLANE_XZ": "G18", "CANON_PLANE_YZ": "G19"}
+KINDS = {"STRAIGHT_TRAVERSE": "rapid", "STRAIGHT_FEED": "line", "ARC_FEED": "arc"}
+
+
+@dataclass
+class CanonMove:
+    """One motion call, converted to machine mm (program values + offsets, times units)."""
+
+    kind: str
+    end: list[float]
+    unit: float  # mm per program unit when the call was made
+    center: list[float] | None = None  # in-plane coordinates only (normal axis: nan)
+    rotation: int | None = None
+    plane: str = "G17"
+
+
+def _numbers(args: str) -> list[float]:
+    return [float(x) for x in _NUMBER.findall(args)]
+
+
+def canon_moves(path: Path | str) -> list[CanonMove]:
+    """The motion calls of an `expected` file. Positions there are in program coordinates
+    and the units in force, so offsets and units are tracked from the calls before them."""
+    unit, plane, rotation = 1.0, "G17", 0.0
+    g5x = g92 = tool = (0.0, 0.0, 0.0)
+
+    def machine(p):  # LinuxCNC: rotate(program + G92) about the G5x origin, + G5x + tool
+        c, s = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
+        x, y, z = (p[i] * unit + g92[i] for i in range(3))
+        return [c * x - s * y + g5x[0] + tool[0], s * x + c * y + g5x[1] + tool[1],
+                z + g5x[2] + tool[2]]
+
+    moves = []
+    text_of = path if isinstance(path, str) else path.read_text()
+    for text in text_of.splitlines():
+        m = CALL.match(text)
+        if not m:
+            continue
+        name, args = m.groups()
+        if name == "USE_LENGTH_UNITS":
+            unit = 25.4 if "INCHES" in args else 1.0
+        elif name == "SET_G5X_OFFSET":
+            g5x = tuple(v * unit for v in _numbers(args)[1:4])
+        elif name == "SET_G92_OFFSET":
+            g92 = tuple(v * unit for v in _numbers(args)[:3])
+        elif name == "USE_TOOL_LENGTH_OFFSET":
+            tool = tuple(v * unit for v in _numbers(args)[:3])
+        elif name == "SET_XY_ROTATION":
+            rotation = _numbers(args)[0]
+        elif name == "SELECT_PLANE":
+            plane = _PLANES[args.strip()]
+        elif name in KINDS:
+            v = _numbers(args)
+            if name == "ARC_FEED":
+                ia, ib, n = PLANE_AXES[plane]
+                end, center = [0.0] * 3, [0.0] * 3
+                end[ia], end[ib], center[ia], center[ib], end[n] = v[0], v[1], v[2], v[3], v[5]
+                center = machine(center)
+                center[n] = math.nan
+                moves.append(CanonMove("arc", machine(end), unit, center, int(v[4]), plane))
+            else:
+                moves.append(CanonMove(KINDS[name], machine(v[:3]), unit))
+    return moves
+
+
+def without_zero_moves(moves: list[CanonMove], start=(0.0, 0.0, 0.0)) -> list[CanonMove]:
+    """LinuxCNC emits straight moves to where the tool already is; the interpreter drops them."""
+    out, pos = [], list(start)
+    for mv in moves:
+        if mv.kind != "arc" and max(abs(a - b) for a, b in zip(mv.end, pos)) < 1e-9:
+            continue
+        out.append(mv)
+        pos = mv.end
+    return out
+
+
+def rotation_of(sweep: float) -> int:
+    """LinuxCNC's ARC_FEED rotation: +-(number of started turns)."""
+    turns = math.floor((abs(sweep) - 1e-9) / (2 * math.pi)) + 1
+    return int(math.copysign(turns, sweep))
+
+
+def mismatches(items, expected) -> list[str]:
+    segs = [s for s in items if isinstance(s, Segment)]
+    out = []
+    if len(segs) != len(expected):
+        out.append(f"{len(segs)} motions, LinuxCNC has {len(expected)}")
+    for i, (s, e) in enumerate(zip(segs, expected)):
+        tol = 1e-4 * e.unit
+        where = f"motion {i} (line {s.line})"
+        if s.kind != e.kind:
+            out.append(f"{where}: {s.kind}, LinuxCNC {e.kind}")
+            continue
+        if max(abs(a - b) for a, b in zip(s.end, e.end)) > tol:
+            out.append(f"{where}: end {s.end.tolist()}, LinuxCNC {e.end}")
+        if e.kind == "arc":
+            ia, ib, _ = PLANE_AXES[e.plane]
+            if s.plane != e.plane:
+                out.append(f"{where}: plane {s.plane}, LinuxCNC {e.plane}")
+            if max(abs(s.center[ia] - e.center[ia]), abs(s.center[ib] - e.center[ib])) > tol:
+                out.append(f"{where}: centre {s.center.tolist()}, LinuxCNC {e.center}")
+            if rotation_of(s.sweep) != e.rotation:
+                out.append(f"{where}: rotation {rotation_of(s.sweep)}, LinuxCNC {e.rotation}")
+    return out
+
+

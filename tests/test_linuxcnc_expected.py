@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import re
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -22,98 +21,14 @@ from gcodetraj.errors import GcodeSemanticError, ProgramErrors, UnsupportedFeatu
 from gcodetraj.gcode.interpret import interpret
 from gcodetraj.gcode.load import load_program, read_text
 from gcodetraj.gcode.parse import ParsedProgram, parse_program
-from gcodetraj.geometry.arc import PLANE_AXES
 from gcodetraj.geometry.base import Segment
+
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
-from linuxcnc_cases import CORPUS, TESTS, cases, options_for  # noqa: E402
+from linuxcnc_cases import (CORPUS, TESTS, CALL, canon_moves, cases, mismatches,  # noqa: E402
+                            options_for, rotation_of, without_zero_moves)
 
 needs_corpus = pytest.mark.skipif(not TESTS.is_dir(), reason=f"shared corpus not found at {CORPUS} "
                                                           "(set GCODETRAJ_CORPUS)")
-
-# ---- LinuxCNC canonical output (src/emc/sai/saicanon.cc, four decimals) --------------------
-
-_CALL = re.compile(r"^\s*(?:\d+\s+)?N\S*\s+([A-Z_0-9]+)\((.*)\)\s*$")
-_NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
-_PLANES = {"CANON_PLANE_XY": "G17", "CANON_PLANE_XZ": "G18", "CANON_PLANE_YZ": "G19"}
-KINDS = {"STRAIGHT_TRAVERSE": "rapid", "STRAIGHT_FEED": "line", "ARC_FEED": "arc"}
-
-
-@dataclass
-class CanonMove:
-    """One motion call, converted to machine mm (program values + offsets, times units)."""
-
-    kind: str
-    end: list[float]
-    unit: float  # mm per program unit when the call was made
-    center: list[float] | None = None  # in-plane coordinates only (normal axis: nan)
-    rotation: int | None = None
-    plane: str = "G17"
-
-
-def _numbers(args: str) -> list[float]:
-    return [float(x) for x in _NUMBER.findall(args)]
-
-
-def canon_moves(path: Path) -> list[CanonMove]:
-    """The motion calls of an `expected` file. Positions there are in program coordinates
-    and the units in force, so offsets and units are tracked from the calls before them."""
-    unit, plane, rotation = 1.0, "G17", 0.0
-    g5x = g92 = tool = (0.0, 0.0, 0.0)
-
-    def machine(p):  # LinuxCNC: rotate(program + G92) about the G5x origin, + G5x + tool
-        c, s = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
-        x, y, z = (p[i] * unit + g92[i] for i in range(3))
-        return [c * x - s * y + g5x[0] + tool[0], s * x + c * y + g5x[1] + tool[1],
-                z + g5x[2] + tool[2]]
-
-    moves = []
-    for text in path.read_text().splitlines():
-        m = _CALL.match(text)
-        if not m:
-            continue
-        name, args = m.groups()
-        if name == "USE_LENGTH_UNITS":
-            unit = 25.4 if "INCHES" in args else 1.0
-        elif name == "SET_G5X_OFFSET":
-            g5x = tuple(v * unit for v in _numbers(args)[1:4])
-        elif name == "SET_G92_OFFSET":
-            g92 = tuple(v * unit for v in _numbers(args)[:3])
-        elif name == "USE_TOOL_LENGTH_OFFSET":
-            tool = tuple(v * unit for v in _numbers(args)[:3])
-        elif name == "SET_XY_ROTATION":
-            rotation = _numbers(args)[0]
-        elif name == "SELECT_PLANE":
-            plane = _PLANES[args.strip()]
-        elif name in KINDS:
-            v = _numbers(args)
-            if name == "ARC_FEED":
-                ia, ib, n = PLANE_AXES[plane]
-                end, center = [0.0] * 3, [0.0] * 3
-                end[ia], end[ib], center[ia], center[ib], end[n] = v[0], v[1], v[2], v[3], v[5]
-                center = machine(center)
-                center[n] = math.nan
-                moves.append(CanonMove("arc", machine(end), unit, center, int(v[4]), plane))
-            else:
-                moves.append(CanonMove(KINDS[name], machine(v[:3]), unit))
-    return moves
-
-
-def without_zero_moves(moves: list[CanonMove], start=(0.0, 0.0, 0.0)) -> list[CanonMove]:
-    """LinuxCNC emits straight moves to where the tool already is; the interpreter drops them."""
-    out, pos = [], list(start)
-    for mv in moves:
-        if mv.kind != "arc" and max(abs(a - b) for a, b in zip(mv.end, pos)) < 1e-9:
-            continue
-        out.append(mv)
-        pos = mv.end
-    return out
-
-
-def rotation_of(sweep: float) -> int:
-    """LinuxCNC's ARC_FEED rotation: +-(number of started turns)."""
-    turns = math.floor((abs(sweep) - 1e-9) / (2 * math.pi)) + 1
-    return int(math.copysign(turns, sweep))
-
 
 # ---- the cases --------------------------------------------------------------------------
 
@@ -165,7 +80,7 @@ def canon_messages(path: Path) -> list[str]:
         m = _MESSAGE.match(text)
         if m:
             out.append(" ".join(m.group(1).split()))
-        elif text.strip() and not _CALL.match(text) and not re.match(r"^\s*(\d+\s+)?N\S*\s", text):
+        elif text.strip() and not CALL.match(text) and not re.match(r"^\s*(\d+\s+)?N\S*\s", text):
             out.append(" ".join(text.split()))
     return out
 
@@ -179,30 +94,6 @@ def message_mismatches(messages, expected: list[str], awked: bool) -> list[str]:
         # the harness's awk dropped the first word of PRINT lines (they start with one)
         if a != e and not (awked and a.split(" ", 1)[-1] == e):
             out.append(f"message {i}: {a!r}, LinuxCNC {e!r}")
-    return out
-
-
-def mismatches(items, expected) -> list[str]:
-    segs = [s for s in items if isinstance(s, Segment)]
-    out = []
-    if len(segs) != len(expected):
-        out.append(f"{len(segs)} motions, LinuxCNC has {len(expected)}")
-    for i, (s, e) in enumerate(zip(segs, expected)):
-        tol = 1e-4 * e.unit
-        where = f"motion {i} (line {s.line})"
-        if s.kind != e.kind:
-            out.append(f"{where}: {s.kind}, LinuxCNC {e.kind}")
-            continue
-        if max(abs(a - b) for a, b in zip(s.end, e.end)) > tol:
-            out.append(f"{where}: end {s.end.tolist()}, LinuxCNC {e.end}")
-        if e.kind == "arc":
-            ia, ib, _ = PLANE_AXES[e.plane]
-            if s.plane != e.plane:
-                out.append(f"{where}: plane {s.plane}, LinuxCNC {e.plane}")
-            if max(abs(s.center[ia] - e.center[ia]), abs(s.center[ib] - e.center[ib])) > tol:
-                out.append(f"{where}: centre {s.center.tolist()}, LinuxCNC {e.center}")
-            if rotation_of(s.sweep) != e.rotation:
-                out.append(f"{where}: rotation {rotation_of(s.sweep)}, LinuxCNC {e.rotation}")
     return out
 
 

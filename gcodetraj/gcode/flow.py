@@ -32,7 +32,7 @@ LOOP_BLOCK_BUDGET = 2_000_000  # blocks run beyond one pass through the main pro
 SUB_NAME = re.compile(r"[a-z0-9_][a-z0-9_.\-]*")
 OPENERS = ("sub", "if", "while", "do", "repeat")
 CLOSERS = {"endsub": "sub", "endif": "if", "endwhile": "while", "endrepeat": "repeat"}
-LOOPS = ("while", "do", "repeat")
+BREAKABLE = ("while", "do")  # LinuxCNC: break and continue only in while and do loops
 
 
 def split_o_word(o_word: str) -> tuple[str, str]:
@@ -122,9 +122,9 @@ def index_unit(file: str, blocks: list) -> Unit:
                 unit.branch[last_branch.pop(opener)] = i
                 unit.end.update({j: i for j, o in unit.start.items() if o == opener})
         elif command in ("break", "continue"):
-            loop = next((j for c, lab, j in reversed(stack) if c in LOOPS and lab == label), None)
-            if loop is None:
-                error(i, f"'{name} {command}' outside a loop labelled {name}")
+            loop = next((j for c, lab, j in reversed(stack) if lab == label), None)
+            if loop is None or split_o_word(blocks[loop].o_word)[1] not in BREAKABLE:
+                error(i, f"'{name} {command}': no matching while/do label {name}")
                 continue
             unit.start[i] = loop
         elif command == "return":
@@ -251,13 +251,11 @@ class Flow:
                 frame.repeat_counts.pop(i, None)
                 frame.pc = unit.end[i] + 1
         elif command == "break":
-            loop = unit.start[i]
-            frame.repeat_counts.pop(loop, None)
-            frame.pc = unit.end[loop] + 1
+            frame.pc = unit.end[unit.start[i]] + 1
         elif command == "continue":
             loop = unit.start[i]
             _, kind = split_o_word(unit.blocks[loop].o_word)
-            self._jump_back(frame, unit.end[loop] if kind == "do" else loop)
+            self._jump_back(frame, unit.end[loop] if kind == "do" else loop)  # the test again
         # 'do' and 'endif' only mark places
 
     def _arg(self, raw) -> float:

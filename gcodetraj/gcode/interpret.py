@@ -136,9 +136,10 @@ class Interpreter:
     def fail(self, frame, raw, error: GcodetrajError) -> None:
         """Record an error. Straight-line code goes on to report the next one; inside a
         subroutine, a loop or after a control line, what runs next is not known: stop."""
-        if len(self.flow.frames) > 1:
-            call = self.flow.frames[1].call_spot
-            error.message += f" (in {frame.unit.file}, called from {call.file}:{call.line})"
+        if frame.call_spot is not None:
+            call = frame.call_spot
+            where = f"line {call.line}" if call.file == frame.unit.file else f"{call.file}:{call.line}"
+            error.message += f" (in subroutine O{frame.label}, called from {where})"
         self.errors.append(error)
         if len(self.flow.frames) > 1 or raw.o_word is not None or self.flow.loop_spot is not None:
             self.done = True

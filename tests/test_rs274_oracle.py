@@ -1,0 +1,138 @@
+"""LinuxCNC's own interpreter as a second oracle: `rs274 -g -t TOOLS PROGRAM` prints the
+canonical calls for any program (Debian's linuxcnc-uspace; .ci/run installs it when it can).
+
+Compared: the motions (kind, end point, arc centre and turns, within canon's 4 printed
+decimals) of generated programs (random canned cycles, random O-word nests) and of every
+corpus program both interpreters accept. A program LinuxCNC runs and we refuse must name a
+feature we do not support yet (UNSUPPORTED_YET); the tier skips when rs274 is absent.
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import shutil
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from gcodetraj.errors import ProgramErrors, UnsupportedFeature
+from gcodetraj.gcode.interpret import interpret
+from gcodetraj.gcode.load import load_program
+from gcodetraj.gcode.options import GcodeOptions
+from gcodetraj.gcode.parse import parse_program
+
+sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
+from linuxcnc_cases import CORPUS, canon_moves, mismatches, options_for, without_zero_moves  # noqa: E402
+from program_gen import cycle_program, oword_program  # noqa: E402
+
+RS274 = shutil.which("rs274")
+needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package linuxcnc-uspace) "
+                                                       "not installed")
+# rs274's built-in tool table has non-zero lengths; programs without their own get zeros
+ZERO_TOOLS = "".join(f"T{t} P{t} Z0 D0\n" for t in range(100))
+# what we refuse and LinuxCNC runs: features not supported yet (rotary axes are out of scope)
+UNSUPPORTED_YET = ("rotary/extra axis words", "cutter radius compensation", "inverse-time feed",
+                   "polar coordinates", "G6.2 NURBS", "in a rotated coordinate system")
+# known differences, and why
+KNOWN = {
+    "linuxcnc/tests/interp/exists/test.ngc": "reads #99999 inside EXISTS[]; moves an A axis",
+    "linuxcnc/tests/interp/g84/g18/g99/g18-g99-g84.ngc": "LinuxCNC's G84 outside G17 feeds along "
+                                                         "the wrong axes (see test_linuxcnc_expected)",
+}
+_NAIVECAM = re.compile(r"SET_NAIVECAM_TOLERANCE\((?!0\.0000\))")
+END_ONLY = "File ended with no percent sign or program end"
+
+
+def rs274(program: Path, tools: Path) -> tuple[bool, str]:
+    """(accepted, canonical output). A missing M2 only is accepted: the calls before it stand."""
+    run = subprocess.run([RS274, "-g", "-t", str(tools), str(program)], capture_output=True,
+                         text=True, timeout=120, stdin=subprocess.DEVNULL, cwd=program.parent)
+    return run.returncode == 0 or END_ONLY in run.stderr, run.stdout
+
+
+@pytest.fixture(scope="module")
+def zero_tools(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("tools") / "zero.tbl"
+    path.write_text(ZERO_TOOLS)
+    return path
+
+
+def _compare_text(text: str, tmp_path: Path, tools: Path) -> list[str]:
+    program = tmp_path / "p.ngc"
+    program.write_text(text)
+    accepted, out = rs274(program, tools)
+    assert accepted, f"rs274 refused the generated program:\n{text}"
+    ours = interpret(parse_program(text, str(program)), str(program))
+    return mismatches(ours.items, without_zero_moves(canon_moves(out)))
+
+
+@needs_rs274
+@pytest.mark.parametrize("seed", range(40))
+def test_random_canned_cycles_match_rs274(seed, tmp_path, zero_tools):
+    text = cycle_program(random.Random(seed))
+    assert _compare_text(text, tmp_path, zero_tools) == [], text
+
+
+@needs_rs274
+@pytest.mark.parametrize("seed", range(40))
+def test_random_oword_nests_match_rs274(seed, tmp_path, zero_tools):
+    text = oword_program(random.Random(1000 + seed), jumps=())
+    assert _compare_text(text, tmp_path, zero_tools) == [], text
+
+
+def _corpus_programs() -> list[Path]:
+    if not CORPUS.is_dir():
+        return []
+    found = sorted(p for p in CORPUS.rglob("*") if p.suffix in (".ngc", ".nc", ".gcode"))
+    # rs274 2.9 reads no INI: the tests that need SUBROUTINE_PATH are left to the expected files
+    return [p for p in found if not (p.parent / "test.ini").is_file()
+            and p.parent.name != "subs"]
+
+
+@needs_rs274
+@pytest.mark.skipif(not CORPUS.is_dir(), reason="shared corpus not found (set GCODETRAJ_CORPUS)")
+def test_corpus_against_rs274(zero_tools):
+    outcomes: Counter = Counter()
+    problems = []
+    for path in _corpus_programs():
+        if str(path.relative_to(CORPUS)) in KNOWN:
+            outcomes["known difference"] += 1
+            continue
+        options = options_for(path)
+        tools = Path(options.tool_table) if options.tool_table else zero_tools
+        accepted, out = rs274(path, tools)
+        try:
+            program = load_program(path, options=GcodeOptions(tool_table=options.tool_table,
+                                   tool_table_mm_per_unit=options.tool_table_mm_per_unit))
+        except ProgramErrors as e:
+            first = e.errors[0]
+            if not accepted:
+                outcomes["both refuse"] += 1
+            elif isinstance(first, UnsupportedFeature) and any(f in first.message
+                                                               for f in UNSUPPORTED_YET):
+                outcomes["refused by us: " + first.message.split(": ", 1)[1]] += 1
+            else:
+                problems.append(f"{path}: LinuxCNC runs it, we refuse: {first}")
+            continue
+        if not accepted:
+            outcomes["refused by rs274 2.9 only"] += 1  # its NURBS reader is older
+            continue
+        if any(s.kind == "spline" for s in program.segments):
+            outcomes["both accept (splines: canon prints no geometry)"] += 1
+            continue
+        wrong = mismatches(program.items, without_zero_moves(canon_moves(out)))
+        if wrong and _NAIVECAM.search(out):
+            # rs274's canon merges nearly collinear moves under G64 Q (naive CAM tolerance)
+            outcomes["both accept, rs274 merged moves under G64 Q"] += 1
+            continue
+        if wrong:
+            problems.append(f"{path}: {wrong[:3]}")
+        outcomes["both accept, motions match" if not wrong else "mismatch"] += 1
+    print("\nrs274 differential over the corpus:")
+    for outcome, n in sorted(outcomes.items(), key=lambda kv: -kv[1]):
+        print(f"  {n:4d}  {outcome}")
+    assert problems == [], "\n".join(problems)
