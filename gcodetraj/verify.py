@@ -103,8 +103,8 @@ class _Data:
         self.program = program
         self.segs = program.segments
         self.seg_line = np.array([s.line for s in self.segs], dtype=np.int64)
-        if np.any(np.diff(self.seg_line) < 0):
-            raise ValueError("program segments must be in source-line order")
+        # loops and subroutines run lines again: rows then find their segments in order
+        self.in_line_order = not np.any(np.diff(self.seg_line) < 0)
         self.seg_tol = np.array([float(tolerance(s)) for s in self.segs])
         if not np.all(np.isfinite(self.seg_tol) & (self.seg_tol > 0)):
             raise ValueError("every segment needs a finite tolerance > 0")
@@ -191,8 +191,11 @@ def _limits(d: _Data) -> list[Check]:
 
 def _row_segments(d: _Data) -> tuple[np.ndarray, np.ndarray]:
     """(row, segment) pairs: each row with the segments of its line and NEIGHBOURS either side."""
-    lo = np.searchsorted(d.seg_line, d.line, side="left")  # first segment at or after the line
-    hi = np.searchsorted(d.seg_line, d.line, side="right") - 1  # last segment at or before it
+    if d.in_line_order:
+        lo = np.searchsorted(d.seg_line, d.line, side="left")  # first segment at or after the line
+        hi = np.searchsorted(d.seg_line, d.line, side="right") - 1  # last segment at or before it
+    else:
+        lo, hi = _walk_lines(d.seg_line, d.line)
     last = len(d.segs) - 1
     w0 = np.clip(np.minimum(lo, hi) - NEIGHBOURS, 0, last)
     w1 = np.clip(np.maximum(lo, hi) + NEIGHBOURS, 0, last)
@@ -202,11 +205,35 @@ def _row_segments(d: _Data) -> tuple[np.ndarray, np.ndarray]:
     return rows, w0[rows] + offsets
 
 
+def _walk_lines(seg_line: np.ndarray, row_line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For lines that repeat (loops, subroutines): the rows run through the segments in
+    program order, so each run of rows on one line takes the next group of consecutive
+    segments of that line at or after the previous group (a line without segments, such as
+    a dwell, takes the gap after it). Returns lo, hi per row as in line order."""
+    starts = np.flatnonzero(np.r_[True, np.diff(row_line) != 0])
+    lo_run, hi_run = np.empty(len(starts), np.int64), np.empty(len(starts), np.int64)
+    pos, n = 0, len(seg_line)
+    for k, line in enumerate(row_line[starts]):
+        ahead = np.flatnonzero(seg_line[pos:] == line)
+        if len(ahead) == 0:  # no segment of this line ahead: between the last group and the next
+            lo_run[k], hi_run[k] = min(pos + 1, n - 1), pos
+            continue
+        j = pos + int(ahead[0])
+        end = j
+        while end + 1 < n and seg_line[end + 1] == line:
+            end += 1
+        lo_run[k], hi_run[k] = j, end
+        pos = end
+    counts = np.diff(np.r_[starts, len(row_line)])
+    return np.repeat(lo_run, counts), np.repeat(hi_run, counts)
+
+
 def _feed(d: _Data) -> Check:
     if not d.segs:
         return d.check("feed", np.zeros(0), np.zeros(0, bool))
-    lines, first = np.unique(d.seg_line, return_index=True)
-    cap = np.maximum.reduceat(d.seg_feed, first)  # segments of one line are adjacent
+    lines, which = np.unique(d.seg_line, return_inverse=True)
+    cap = np.full(len(lines), -np.inf)
+    np.maximum.at(cap, which, d.seg_feed)  # the fastest of a line's segments, wherever they are
     k = np.clip(np.searchsorted(lines, d.line), 0, len(lines) - 1)
     feed = np.where(lines[k] == d.line, cap[k], np.inf)
     rows = np.flatnonzero(np.isfinite(feed))
@@ -300,6 +327,7 @@ def _coverage(d: _Data, rows_by_seg, bounds) -> list[Check]:
     r0, r1 = np.where(own, first, win0), np.where(own, last, win1)
     lam0 = (at[np.clip(r0 - 1, 0, d.n - 1)] + at[np.clip(r0, 0, d.n - 1)]) / 2
     lam1 = (at[np.clip(r1, 0, d.n - 1)] + at[np.clip(r1 + 1, 0, d.n - 1)]) / 2
+    lam0, lam1 = _share_of_line(d, own, lam0, lam1)
     lam = lam0[seg_of] + frac * (lam1 - lam0)[seg_of]
     scale = (np.abs(lam1 - lam0) + 2 * rho + spacing)[seg_of]
     rho_v, line_v = rho[seg_of], d.seg_line[seg_of]
@@ -329,6 +357,27 @@ def _coverage(d: _Data, rows_by_seg, bounds) -> list[Check]:
     order = d.check("order", back / allow, back <= allow, rows=m,
                     detail={"max_backtrack_mm": float(back.max(initial=0.0))})
     return [cover, order]
+
+
+def _share_of_line(d: _Data, own, lam0, lam1):
+    """Where the line's rows lie along the table's path, split among the line's segments by
+    their lengths: a line of several segments (a canned cycle's pecks retrace one path)
+    gives each segment its own stretch, in program order."""
+    lengths = np.array([s.length for s in d.segs])
+    group = np.r_[0, np.cumsum(d.seg_line[1:] != d.seg_line[:-1])]  # runs of one line
+    total = np.bincount(group, weights=lengths)
+    count = np.bincount(group)
+    before = np.cumsum(lengths) - lengths
+    first = np.r_[0, np.flatnonzero(np.diff(group)) + 1]
+    before -= before[first][group]
+    rank = np.arange(len(lengths)) - first[group]
+    flat = total[group] <= 0.0
+    c0 = np.where(flat, rank / count[group], before / np.where(flat, 1.0, total[group]))
+    c1 = np.where(flat, (rank + 1) / count[group],
+                  (before + lengths) / np.where(flat, 1.0, total[group]))
+    split = own & (count[group] > 1)
+    span = lam1 - lam0
+    return np.where(split, lam0 + c0 * span, lam0), np.where(split, lam0 + c1 * span, lam1)
 
 
 class _Edges:

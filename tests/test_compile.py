@@ -227,3 +227,43 @@ def test_npz_output_name_picks_the_npz_format(tmp_path):
     csv = tmp_path / "tut.table"
     assert run("compile", SAMPLES / "tut.ngc", "-o", csv, "--tol", "0.2", "-q").exit_code == 0
     assert csv.read_text().startswith("# format: gcodetraj-setpoints-1")
+
+
+@pytest.fixture(scope="module")
+def cnc_samples(tmp_path_factory):
+    """The drilling (canned cycles, tool table) and O-word loop samples, compiled."""
+    tmp = tmp_path_factory.mktemp("cnc")
+    out = {}
+    for name, extra in (("drill", ["--tool-table", SAMPLES / "tools.tbl"]), ("oloop", [])):
+        table = tmp / f"{name}.csv"
+        res = run("compile", SAMPLES / f"{name}.ngc", "-o", table, "-q", *LIMITS, *extra)
+        assert res.exit_code == 0, res.output
+        out[name] = (table, extra)
+    return out
+
+
+@pytest.mark.parametrize("name", ["drill", "oloop"])
+def test_cycle_and_loop_samples_pass_verify(cnc_samples, name):
+    table, extra = cnc_samples[name]
+    res = run("verify", SAMPLES / f"{name}.ngc", table, *LIMITS, *extra)
+    assert res.exit_code == 0, res.output
+
+
+def test_drill_table_fails_against_the_program_without_its_tool_lengths(cnc_samples):
+    table, _ = cnc_samples["drill"]
+    res = run("verify", SAMPLES / "drill.ngc", table, *LIMITS)
+    assert res.exit_code == 1 and "FAILED" in res.output
+
+
+def test_a_loop_pass_played_twice_fails_verify(cnc_samples, tmp_path):
+    """Lines repeat in a loop program; a table that runs one stretch again is still caught."""
+    table, _ = cnc_samples["oloop"]
+    tab = read_csv(str(table))
+    n = len(tab.t)
+    keep = np.r_[0:n // 2, n // 4:n // 2, n // 2:n][:n]
+    broken = type(tab)(tab.t, tab.p[keep], tab.v[keep], tab.a[keep], tab.j[keep], tab.line[keep],
+                       tab.meta)
+    out = tmp_path / "broken.csv"
+    write_csv(broken, str(out))
+    res = run("verify", SAMPLES / "oloop.ngc", out, *LIMITS)
+    assert res.exit_code == 1, res.output

@@ -1,0 +1,331 @@
+"""O-words, M98/M99, canned cycles, the tool table, G10 and the rules that keep a program
+data: subroutine names are names, loops and recursion are bounded, files and programs
+named in comments and user M codes are never touched."""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+from pathlib import Path
+
+import pytest
+
+from gcodetraj.errors import ConfigError, GcodetrajError, ProgramErrors
+from gcodetraj.gcode.interpret import interpret
+from gcodetraj.gcode.load import load_program
+from gcodetraj.gcode.options import GcodeOptions
+from gcodetraj.gcode.parse import parse_program
+from gcodetraj.gcode.tools import read_tool_table
+
+sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
+from program_gen import cycle_program, oword_program  # noqa: E402
+
+
+def run(text: str, options=None, name="t.ngc"):
+    return interpret(parse_program(text, name), name, options=options)
+
+
+def ends(text: str, options=None) -> list[list[float]]:
+    return [[round(v, 9) for v in s.end.tolist()] for s in run(text, options).segments]
+
+
+def errors(text: str, options=None):
+    with pytest.raises(ProgramErrors) as info:
+        run(text, options)
+    return info.value.errors
+
+
+# ---- O-words -------------------------------------------------------------------------------
+
+def test_sub_call_with_arguments_and_locals():
+    text = """#1 = 7
+o<move> sub
+  #<dx> = [#1 * 2]
+  G0 X#<dx> Y#2
+o<move> endsub
+o<move> call [1] [2]
+o<move> call [3] [4]
+G0 X#1
+M2
+"""
+    assert ends(text) == [[2, 2, 0], [6, 4, 0], [7, 4, 0]]  # #1 restored after the calls
+
+
+def test_local_named_parameters_are_invisible_to_the_caller():
+    (e,) = errors("o1 sub\n#<inner> = 1\no1 endsub\no1 call\nG0 X#<inner>\nM2")
+    assert "#<inner> is not defined" in e.message and e.spot.line == 5
+
+
+def test_return_value_and_subs_after_the_main_program():
+    text = "o<f> call [4]\nG0 X#<_value>\nM2\no<f> sub\no<f> return [#1 * 10]\no<f> endsub\n"
+    assert ends(text) == [[40, 0, 0]]
+
+
+def test_if_elseif_else():
+    text = """#1 = {v}
+o1 if [#1 LT 0]
+  G0 X1
+o1 elseif [#1 EQ 0]
+  G0 X2
+o1 else
+  G0 X3
+o1 endif
+M2
+"""
+    assert [ends(text.format(v=v)) for v in (-1, 0, 1)] == [[[1, 0, 0]], [[2, 0, 0]], [[3, 0, 0]]]
+
+
+def test_while_do_repeat_break_continue():
+    text = """#1 = 0
+o1 while [#1 LT 5]
+  #1 = [#1 + 1]
+  o2 if [#1 EQ 2]
+    o1 continue
+  o2 endif
+  o3 if [#1 EQ 4]
+    o1 break
+  o3 endif
+  G0 X#1
+o1 endwhile
+o4 repeat [2]
+  G0 Y[#<_y> + 1]
+o4 endrepeat
+#2 = 0
+o5 do
+  #2 = [#2 + 1]
+  G0 Z#2
+o5 while [#2 LT 2]
+M2
+"""
+    assert ends(text) == [[1, 0, 0], [3, 0, 0], [3, 1, 0], [3, 2, 0], [3, 2, 1], [3, 2, 2]]
+
+
+@pytest.mark.parametrize("text, message, line", [
+    ("o1 sub\no2 sub\no2 endsub\no1 endsub\nM2", "Nested subroutine definition", 2),
+    ("o1 if [1]\nG0 X1\nM2", "'O1 if' has no matching 'O1 endif'", 1),
+    ("o1 endwhile\nM2", "'O1 endwhile' without a matching 'O1 while'", 1),
+    ("o1 repeat [2]\no1 break\no1 endrepeat\nM2", "'O1 break': no matching while/do label", 2),
+    ("o2 endsub\nM2", "Not in subroutine definition", 1),
+    ("o9 call\nM2", "Unknown oword number", 1),
+    ("o1 sub\nM99\no1 endsub\no1 call\nM2", "'O.... endsub' or 'O.... return' must follow", 2),
+    ("M99\nM2", "M99 in the main program repeats it for ever", 1),
+])
+def test_structure_errors_name_their_line(text, message, line):
+    e = errors(text)[0]
+    assert e.message.startswith(message) and e.spot.line == line
+
+
+def test_an_endless_loop_stops_at_the_budget_naming_the_loop():
+    text = "G0 X0\no7 while [1]\n  G0 X[#<_x> + 1]\no7 endwhile\nM2\n"
+    (e,) = errors(text, GcodeOptions(loop_budget=1000))
+    assert e.spot.line == 2 and "does not seem to end" in e.message
+
+
+def test_recursion_is_limited_to_linuxcnc_levels():
+    e = errors("o1 sub\no1 call\no1 endsub\no1 call\nM2")[0]
+    assert e.message.startswith("Too many subroutine levels") and e.spot.line == 2
+    assert "called from line" in e.message
+
+
+def test_errors_in_a_subroutine_file_name_that_file_and_the_call(tmp_path):
+    (tmp_path / "bad.ngc").write_text("o<bad> sub\nG2 X1\no<bad> endsub\n")
+    main = tmp_path / "main.ngc"
+    main.write_text("F100\no<bad> call\nM2\n")
+    with pytest.raises(ProgramErrors) as info:
+        load_program(main)
+    (e,) = info.value.errors
+    assert (e.spot.file, e.spot.line) == (str(tmp_path / "bad.ngc"), 2)
+    assert f"called from {main}:2" in e.message
+    assert str(e).startswith(f"{tmp_path / 'bad.ngc'}:2:1: error: R i j k words all missing")
+
+
+# ---- a program is data ---------------------------------------------------------------------
+
+def test_named_subs_are_found_on_the_path_then_beside_the_program(tmp_path):
+    lib, prog = tmp_path / "lib", tmp_path / "prog"
+    lib.mkdir()
+    prog.mkdir()
+    (lib / "hole.ngc").write_text("o<hole> sub\nG0 X#1\no<hole> endsub\n")
+    (prog / "hole.ngc").write_text("o<hole> sub\nG0 Y#1\no<hole> endsub\n")
+    main = prog / "main.ngc"
+    main.write_text("o<hole> call [5]\nM2\n")
+    assert [s.end.tolist() for s in load_program(main).segments] == [[0, 5, 0]]
+    on_path = GcodeOptions(subroutine_path=(str(lib),))
+    assert [s.end.tolist() for s in load_program(main, options=on_path).segments] == [[5, 0, 0]]
+
+
+@pytest.mark.parametrize("name", ["../../etc/passwd", "/etc/passwd", "a/b", "..", ".hidden"])
+def test_a_subroutine_name_is_not_a_path(tmp_path, name):
+    main = tmp_path / "main.ngc"
+    main.write_text(f"o<{name}> call\nM2\n")
+    with pytest.raises(ProgramErrors) as info:
+        load_program(main)
+    (e,) = info.value.errors
+    assert e.spot.line == 1 and "not a path" in e.message
+
+
+def test_a_symlink_out_of_the_subroutine_folder_is_refused(tmp_path):
+    outside, lib = tmp_path / "outside", tmp_path / "lib"
+    outside.mkdir()
+    lib.mkdir()
+    (outside / "secret.ngc").write_text("o<secret> sub\nG0 X1\no<secret> endsub\n")
+    os.symlink(outside / "secret.ngc", lib / "secret.ngc")
+    main = tmp_path / "main.ngc"
+    main.write_text("o<secret> call\nM2\n")
+    with pytest.raises(ProgramErrors) as info:
+        load_program(main, options=GcodeOptions(subroutine_path=(str(lib),)))
+    assert "leads outside" in info.value.errors[0].message
+
+
+def test_file_writing_comments_and_user_m_codes_are_reported_not_run(tmp_path):
+    target = tmp_path / "written.txt"
+    text = f"(LOGOPEN,{target})\n(LOG,hello)\n(LOGCLOSE)\nM101 P1 Q2\nG0 X1\nM2\n"
+    program = run(text)
+    assert not target.exists()
+    assert [s.end.tolist() for s in program.segments] == [[1, 0, 0]]
+    assert any("(LOGOPEN,...) ignored" in n for n in program.notes)
+    assert any("M101 ignored" in n for n in program.notes)
+
+
+def test_debug_and_print_messages_show_parameter_values():
+    program = run("#1 = 2.5\n#<a> = 3\n(DEBUG,one #1 two #<a> none #<b>)\n(PRINT,%d#1)\n(MSG,as is #1)\nM2")
+    assert [m[2] for m in program.messages] == ["one 2.500000 two 3.000000 none ######", "2",
+                                                "as is #1"]
+
+
+# ---- M98 / M99 -------------------------------------------------------------------------------
+
+def test_m98_calls_a_fanuc_subprogram_l_times_with_global_parameters():
+    text = "#1 = 0\nM98 P10 L3\nG0 Y#1\nM30\nO10\n#1 = [#1 + 1]\nG0 X#1\nM99\n"
+    assert ends(text) == [[1, 0, 0], [2, 0, 0], [3, 0, 0], [3, 3, 0]]
+
+
+def test_m98_needs_its_subprogram():
+    (e,) = errors("M98 P5\nM30")
+    assert "no 'O5' subprogram" in e.message
+
+
+# ---- block delete ------------------------------------------------------------------------------
+
+def test_block_delete_lines_run_unless_the_switch_is_on():
+    assert ends("G0 X1\n/G0 X2\nM2") == [[1, 0, 0], [2, 0, 0]]
+    assert ends("G0 X1\n/G0 X2\nM2", GcodeOptions(block_delete=True)) == [[1, 0, 0]]
+
+
+# ---- canned cycles -------------------------------------------------------------------------------
+
+def test_g81_g98_g99_retract_levels():
+    text = "G0 Z10\nF100\nG98 G81 X1 Y1 Z-2 R1\nG99 X2\nG80\nM2"
+    segs = run(text).segments
+    assert [(s.kind, [round(v, 9) for v in s.end.tolist()]) for s in segs] == [
+        ("rapid", [0, 0, 10]),
+        ("rapid", [1, 1, 10]), ("rapid", [1, 1, 1]), ("line", [1, 1, -2]), ("rapid", [1, 1, 10]),
+        ("rapid", [2, 1, 10]), ("rapid", [2, 1, 1]), ("line", [2, 1, -2]), ("rapid", [2, 1, 1])]
+
+
+def test_g83_pecks_back_to_r_and_g73_breaks_chips():
+    g83 = run("G0 Z5\nF100\nG83 Z-5 R1 Q2\nM2").segments
+    zs = [round(float(s.end[2]), 6) for s in g83]
+    assert zs == [5, 1, -1, 1, -0.746, -3, 1, -2.746, -5, 5]
+    g73 = run("G0 Z5\nF100\nG73 Z-3 R1 Q2\nM2").segments
+    assert [round(float(s.end[2]), 6) for s in g73] == [5, 1, -1, -0.746, -3, 5]
+
+
+def test_g82_dwells_and_g84_reverses_the_spindle():
+    items = run("G0 Z5\nF100 S500 M3\nG82 Z-1 R1 P0.5\nG84 Z-1 R1 P0.2\nM2").items
+    kinds = [(i.kind, getattr(i, "code", None)) for i in items if i.kind in ("dwell", "event")]
+    assert ("dwell", None) in kinds
+    assert kinds[-5:] == [("event", "M5"), ("event", "M4"), ("dwell", None), ("event", "M5"),
+                          ("event", "M3")]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("F1\nG81 X1 Z-1", "R clearance plane unspecified in cycle"),
+    ("F1\nG81 X1 R1", "Z value unspecified in xy plane canned cycle"),
+    ("F1\nG81 X1 Z2 R1", "R less than z in cycle in xy plane"),
+    ("F1\nG91 G81 X1 Z-1 R1 L0", "Cannot do zero repeats of cycle"),
+    ("G81 X1 Z-1 R1", "Cannot feed with zero feed rate"),
+    ("F1\nG83 X1 Z-1 R1", "Q word missing with g83"),
+    ("F1\nG82 X1 Z-1 R1", "Dwell time p word missing with g82"),
+    ("F1\nG84 X1 Z-1 R1", "Spindle not turning in G84"),
+    ("F1\nG81 X0 Y0 Z-1 R0\nA90", "Cannot put an a in canned cycle"),
+])
+def test_cycle_errors_are_linuxcncs(text, message):
+    assert errors(text)[0].message == message
+
+
+# ---- tool table, G43, G10 --------------------------------------------------------------------------
+
+def test_tool_table_lengths_apply_with_g43_and_leave_with_g49(tmp_path):
+    table = tmp_path / "t.tbl"
+    table.write_text("T1 P1 Z10 D6 ;drill\nT2 P2 Z-2.5 D3\n")
+    options = GcodeOptions(tool_table=str(table))
+    text = "T1 M6\nG43\nG0 Z0\nG43 H2\nG0 Z1\nG49\nG0 Z1\n(DEBUG,#5403 #5410)\nM2"
+    program = run(text, options)
+    assert [s.end.tolist()[2] for s in program.segments] == [10, -1.5, 1]
+    assert program.messages[0][2] == "10.000000 6.000000"
+
+
+def test_g43_h_without_a_table_says_so():
+    program = run("G43 H3\nG0 Z1\nM2")
+    assert [s.end.tolist() for s in program.segments] == [[0, 0, 1]]
+    assert any("no tool table given" in n for n in program.notes)
+
+
+def test_g43_h_with_a_tool_the_table_lacks_is_an_error(tmp_path):
+    table = tmp_path / "t.tbl"
+    table.write_text("T1 P1 Z1\n")
+    (e,) = errors("G43 H7\nM2", GcodeOptions(tool_table=str(table)))
+    assert "Tool 7 is not in the tool table" in e.message
+
+
+@pytest.mark.parametrize("text, message, line, col", [
+    ("T1 P1 Z1\nT1 P2 Z2\n", "tool T1 is listed twice", 2, 1),
+    ("T1 P1 Z1 K3\n", "unknown tool table word 'K'", 1, 10),
+    ("P1 Z1\n", "a tool line needs T", 1, 1),
+    ("T1 P1 Z=1\n", "expected a tool table word", 1, 7),
+])
+def test_bad_tool_tables_name_the_line(tmp_path, text, message, line, col):
+    table = tmp_path / "t.tbl"
+    table.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        read_tool_table(table)
+    e = info.value
+    assert e.message.startswith(message) and (e.spot.line, e.spot.col) == (line, col)
+
+
+def test_g10_l2_rotation_rotates_the_program_about_the_origin():
+    assert ends("G10 L2 P1 X10 R90\nG0 X1 Y0\nM2") == [[10, 1, 0]]
+
+
+def test_g10_l20_and_g52():
+    assert ends("G0 X5\nG10 L20 P1 X0\nG0 X1\nG52 X2\nG0 X1\nM2") == [[5, 0, 0], [6, 0, 0],
+                                                                      [8, 0, 0]]
+
+
+def test_g10_l1_and_l10_write_the_table():
+    program = run("T1 M6\nG10 L1 P1 Z3\n(DEBUG,#5403)\nG0 Z1\nG10 L10 P1 Z0\n(DEBUG,#5403)\nM2")
+    assert [m[2] for m in program.messages] == ["3.000000", "1.000000"]
+
+
+# ---- fuzzing: random nests and cycles, then mangled ----------------------------------------------
+
+@pytest.mark.parametrize("seed", range(60))
+def test_random_programs_give_items_or_clean_errors(seed):
+    rng = random.Random(seed)
+    text = oword_program(rng, depth=4) if seed % 2 else cycle_program(rng)
+    lines = text.splitlines()
+    for _ in range(rng.randint(0, 4)):  # delete, duplicate or swap lines
+        i, j = rng.randrange(len(lines)), rng.randrange(len(lines))
+        op = rng.choice(("del", "dup", "swap"))
+        if op == "del" and len(lines) > 1:
+            del lines[i]
+        elif op == "dup":
+            lines.insert(i, lines[j])
+        else:
+            lines[i], lines[j] = lines[j], lines[i]
+    try:
+        run("\n".join(lines) + "\n", GcodeOptions(loop_budget=20000))
+    except ProgramErrors as e:
+        assert all(isinstance(x, GcodetrajError) and x.spot and x.spot.line > 0 for x in e.errors)
