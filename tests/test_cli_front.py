@@ -35,7 +35,7 @@ def test_check_reports_every_error(tmp_path):
 
 
 @pytest.mark.parametrize("content", [b"\x00\x01\x02binary", b"G1 X\xff\xfe F100\n", b"G1 X" + b"9" * 400 + b"\n",
-                                     b"(unclosed comment\n", b"o100 sub\nG1 X1 F1\no100 endsub\n"])
+                                     b"(unclosed comment\n", b"o100 sub\nG1 X1 F1\n"])
 def test_bad_bytes_are_clean_errors(tmp_path, content):
     prog = tmp_path / "junk.nc"
     prog.write_bytes(content)

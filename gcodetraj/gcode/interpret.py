@@ -105,15 +105,22 @@ class Interpreter:
             return
         self.flow = flow = Flow(self, main, self.options.subroutine_path,
                                 os.path.dirname(os.path.abspath(self.file)), self.options.loop_budget)
+        frames = flow.frames
         while not self.done:
-            try:
-                step = flow.next_block()
-            except GcodetrajError as e:
-                self.errors.append(e)
-                break
-            if step is None:
-                break
-            raw, frame = step
+            frame = frames[-1]
+            if frame.pc < len(frame.unit.blocks) and flow.steps < flow.budget:
+                raw = frame.unit.blocks[frame.pc]  # the common case, inline
+                frame.pc += 1
+                flow.steps += 1
+            else:
+                try:
+                    step = flow.next_block()
+                except GcodetrajError as e:
+                    self.errors.append(e)
+                    break
+                if step is None:
+                    break
+                raw, frame = step
             try:
                 self.run_block(raw, frame)
             except BlockError as e:
@@ -238,7 +245,7 @@ class Interpreter:
             self.motion(b, mode0 == C.G_53)
         if mode0 == C.G_5_3:
             self.finish_nurbs(b)
-        stop = m.get(C.M_GROUP_STOP)
+        stop = m.get(C.M_GROUP_STOP) if m else None
         if stop is not None:
             code = stop[0]
             if code == C.M_98:
@@ -497,7 +504,8 @@ class Interpreter:
         if code in C.CANNED_CYCLES:
             run_cycle(self, b, code, previous)
             return
-        self.cycle.initial_level = None
+        if self.cycle.initial_level is not None:
+            self.cycle.initial_level = None  # a motion other than a cycle ends the cycle's memory
         if code == C.G_5_2:
             self.nurbs_point(b, b.g_col(C.GROUP_MOTION))
         elif code == C.G_0:
@@ -505,16 +513,15 @@ class Interpreter:
         elif code != C.G_80:
             start, end = self.pos, self.target(b, machine)
             self.pos = end
-            col = b.g_col(C.GROUP_MOTION)
             if code == C.G_1:
                 if self.feed == 0.0:
-                    raise BlockError("Cannot do g1 with zero feed rate", col)
+                    raise BlockError("Cannot do g1 with zero feed rate", b.g_col(C.GROUP_MOTION))
                 if end != start:
                     self.items.append(Line(start, end, b.line, self.feed / 60.0, self.control))
             elif code in (C.G_2, C.G_3):
-                self.arc(b, start, end, code == C.G_2, col)
+                self.arc(b, start, end, code == C.G_2, b.g_col(C.GROUP_MOTION))
             else:
-                self.bezier(b, start, end, code == C.G_5_1, col)
+                self.bezier(b, start, end, code == C.G_5_1, b.g_col(C.GROUP_MOTION))
 
     def arc(self, b: Block, start, end, clockwise: bool, col: int) -> None:
         w = b.words
