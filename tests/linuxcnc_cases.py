@@ -24,8 +24,8 @@ TESTS = CORPUS / "linuxcnc" / "tests"
 
 
 def options_for(program: Path) -> GcodeOptions:
-    """The tool table and subroutine path LinuxCNC's harness gives this program. rs274 reads
-    a tool table in the program's units, so an inch program gets an inch table."""
+    """The tool table and subroutine path LinuxCNC's harness gives this program. rs274 (the
+    standalone interpreter) reads a tool table in inches, whatever the program's units."""
     folder = program.parent
     table = folder / "test.tbl"
     path: tuple[str, ...] = ()
@@ -36,9 +36,8 @@ def options_for(program: Path) -> GcodeOptions:
         sub = config.get("RS274NGC", "SUBROUTINE_PATH", fallback=None)
         if sub:
             path = tuple(str(folder / p) for p in sub.split(":"))
-    inch = re.search(r"^\s*g\s*20", program.read_text(errors="replace"), re.I | re.M)
     return GcodeOptions(tool_table=str(table) if table.is_file() else None,
-                        tool_table_mm_per_unit=25.4 if inch else 1.0, subroutine_path=path)
+                        tool_table_mm_per_unit=25.4, subroutine_path=path)
 
 
 def cases() -> dict[str, tuple[Path, Path]]:

@@ -54,8 +54,6 @@ REJECTED = {
 }
 # LinuxCNC rejects these too, in other words than ours (syntax errors we word ourselves)
 REJECTED_IN_OUR_WORDS = {f"linuxcnc/tests/interp/bad/exists-{n}.ngc" for n in (1, 3, 5)}
-# LinuxCNC rejects these for a rule of a feature we refuse before (cutter compensation)
-REJECTED_BEHIND_UNSUPPORTED = {"linuxcnc/tests/interp/bad/ccomp-arcexit.ngc"}
 # programs we refuse that LinuxCNC runs, and why
 KNOWN_DIFFERENCES = {
     "linuxcnc/tests/interp/exists/test.ngc": "reads #99999 inside EXISTS[], a number our parser "
@@ -79,7 +77,7 @@ def test_program_loads_or_is_rejected_cleanly(path):
         assert e.errors and all(isinstance(x, GcodetrajError) and x.spot for x in e.errors)
         other = [x for x in e.errors if not isinstance(x, UnsupportedFeature)]
         if not other:
-            assert name not in REJECTED or name in REJECTED_BEHIND_UNSUPPORTED
+            assert name not in REJECTED
             OUTCOMES[name] = "unsupported: " + feature_of(e.errors[0])
             return
         if name in REJECTED_IN_OUR_WORDS or name in KNOWN_DIFFERENCES:
@@ -105,8 +103,8 @@ def test_counts():
     print("\ncorpus:", len(PROGRAMS), "programs")
     for outcome, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
         print(f"  {n:3d}  {outcome}")
-    assert counts["ok"] >= 101
-    assert sum(n for k, n in counts.items() if k.startswith("unsupported")) == 14
+    assert counts["ok"] >= 108
+    assert sum(n for k, n in counts.items() if k.startswith("unsupported")) == 6
 
 
 @needs_corpus

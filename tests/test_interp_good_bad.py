@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from gcodetraj.errors import GcodeSemanticError, GcodeSyntaxError, ProgramErrors, UnsupportedFeature
+from gcodetraj.errors import GcodeSemanticError, GcodeSyntaxError, ProgramErrors
 from gcodetraj.gcode.load import load_program
 from gcodetraj.geometry.arc import Arc
 
@@ -30,7 +30,6 @@ ERROR_LINE = {"nested": 6, "exists-1": 2, "exists-3": 3, "exists-5": 2}
 OUR_WORDS = {"exists-1": "expected a parameter such as #<name> after '['",
              "exists-3": "parameter number must be an integer from 1 to 5601",
              "exists-5": "expected a parameter number or <name> after '#'"}
-NEEDS_COMP = {"ccomp-arcexit"}  # cutter radius compensation
 
 
 def _last_line(path: Path) -> int:
@@ -66,9 +65,6 @@ def test_bad_program_rejected_like_linuxcnc(path):
     with pytest.raises(ProgramErrors) as info:
         load_program(path)
     (error,) = info.value.errors
-    if path.stem in NEEDS_COMP:
-        assert isinstance(error, UnsupportedFeature)
-        return
     assert isinstance(error, GcodeSemanticError | GcodeSyntaxError)
     assert error.message.startswith(expected)
     line = ERROR_LINE.get(path.stem, _last_line(path))

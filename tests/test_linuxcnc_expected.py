@@ -34,14 +34,8 @@ needs_corpus = pytest.mark.skipif(not TESTS.is_dir(), reason=f"shared corpus not
 
 # case -> (feature named in the rejection, motions matched before the rejected line)
 UNSUPPORTED = {
-    "interp/cam-nisley": ("cutter radius compensation (G42)", 2),
-    "interp/crazy-paths": ("dynamic cutter radius compensation (G41.1)", 0),
-    "interp/inside-corners": ("dynamic cutter radius compensation (G41.1)", 1),
-    "interp/inverse-time-with-comp": ("dynamic cutter radius compensation (G42.1)", 0),
-    "ccomp/lathe-comp": ("cutter radius compensation (G41)", 9),
-    "ccomp/mill-g90g91g92": ("cutter radius compensation (G41)", 9),
-    "ccomp/mill-line-arc-entry": ("cutter radius compensation (G41)", 11),
-    "ccomp/mill-zchanges": ("cutter radius compensation (G41)", 2),
+    "ccomp/lathe-comp": ("lathe tool orientation Q", 9),
+    "interp/inverse-time-with-comp": ("inverse-time feed (G93)", 0),
     # rotary axes are out of scope (the issue leaves them out)
     "interp/unit-conversion": ("rotary/extra axis words (A)", 0),
 }

@@ -47,7 +47,7 @@ def run_cycle(interp, b: Block, code: int, previous_mode: int | None) -> None:
     col = b.g_col(C.GROUP_MOTION)
     if interp.feed == 0.0:
         raise BlockError("Cannot feed with zero feed rate", col)
-    if interp.comp_side is not None:
+    if interp.comp.side is not None:
         raise BlockError("Cannot use canned cycles with cutter compensation on", col)
     mem, same = interp.cycle, previous_mode == code
     w = b.words

@@ -20,6 +20,7 @@ from gcodetraj.gcode import codes as C
 from gcodetraj.gcode import modal
 from gcodetraj.gcode.arcs import ijk_center, r_center
 from gcodetraj.gcode.comments import run_comments
+from gcodetraj.gcode.comp import LEFT, RIGHT, CutterComp
 from gcodetraj.gcode.cycles import CycleMemory, run_cycle
 from gcodetraj.gcode.flow import BudgetExceeded, Flow, index_unit
 from gcodetraj.gcode.modal import Block, BlockError, unsupported
@@ -73,7 +74,8 @@ class Interpreter:
         self.control = PathControl()
         self.motion_mode: int | None = C.G_80  # rs274ngc starts in G80
         self.cycle = CycleMemory()
-        self.comp_side: str | None = None  # cutter radius compensation (not supported)
+        self.comp = CutterComp(self)  # cutter radius compensation
+        self.exit_start = None  # after G40: where the exit move starts (the tool's point)
         self.tool: float | None = None  # the tool in the spindle
         self.selected_tool: float | None = None  # the tool T selected for the next M6
         self.tool_offset = [0.0, 0.0, 0.0]  # mm, as applied by G43
@@ -133,6 +135,8 @@ class Interpreter:
                 if e.spot is None:
                     e.spot = self.spot(frame, raw, _first_col(raw))
                 self.fail(frame, raw, e)
+        if self.comp.queue and not self.errors:
+            self.comp.flush_at(*self.comp.current[:2])
         if self.nurbs is not None and not self.done and not self.errors:
             self.errors.append(GcodeSemanticError(
                 "G5.2 NURBS block not closed by G5.3", SourceSpot(self.file, self.nurbs.line)))
@@ -253,8 +257,12 @@ class Interpreter:
             elif code == C.M_99:
                 self.flow.m99(b, frame)
             else:
+                if self.comp.queue:  # convert_stop: the queued moves end where the tool is
+                    self.comp.flush_at(*self.comp.current[:2])
                 self.items.append(Stop(b.line, STOP_CODES[code]))
                 self.done = code in (C.M_2, C.M_30)
+                if self.done or code == C.M_60:
+                    self.comp.side, self.comp.first = None, True
 
     def before_motion(self, b: Block) -> int | None:
         """Events, dwell, modal settings and group-0 codes; returns the group-0 code."""
@@ -283,6 +291,8 @@ class Interpreter:
         if mode0 == C.G_4:
             items.append(Dwell(line, w["P"][0]))
         self.set_modes(g)
+        if C.GROUP_CUTTER_COMP in g:
+            self.cutter_comp(b)
         if C.GROUP_TOOL_LENGTH in g:
             self.tool_length(b)
         if C.GROUP_PATH_CONTROL in g:
@@ -308,6 +318,40 @@ class Interpreter:
             self.retract_to_r = g[C.GROUP_RETRACT][0] == C.G_99
 
     # ---- tools --------------------------------------------------------------------------
+
+    def cutter_comp(self, b: Block) -> None:
+        """G40, G41/G42 [D tool number], G41.1/G42.1 D diameter (convert_cutter_compensation)."""
+        code, col = b.g[C.GROUP_CUTTER_COMP]
+        if code == C.G_40:
+            if self.comp.off():
+                self.exit_start = self.comp.out
+            return
+        side = LEFT if code in (C.G_41, C.G_41_1) else RIGHT
+        name = C.g_name(code)
+        if code in (C.G_41_1, C.G_42_1):
+            if "D" not in b.words:
+                raise BlockError(f"{name[:3]}.1 with no D word", col)
+            if "L" in b.words:
+                raise unsupported(f"lathe tool orientation ({name} L)", b.col("L"))
+            radius = b.words["D"][0] / 2.0
+        else:
+            number = b.value("D", self.tool if self.tool is not None else 0.0)
+            if number != round(number):
+                raise BlockError(f"{name} requires D word to be a whole number", b.col("D"))
+            if number < 0:
+                raise BlockError("Negative D word tool radius index used", b.col("D"))
+            tool = self.tools.get(int(number))
+            if tool is None and self.tools.source is None:
+                self.note(b.line, f"{name} D{int(number)}: no tool table given (--tool-table), "
+                                  "compensation radius taken as 0")
+            elif tool is None and number != 0:
+                raise BlockError(f"Tool {int(number)} is not in the tool table "
+                                 f"{self.tools.source}", b.col("D"))
+            if tool is not None and tool.orientation not in (0, 9):
+                raise unsupported(f"lathe tool orientation Q{tool.orientation} in cutter "
+                                  "radius compensation", col)
+            radius = (tool.diameter if tool else 0.0) / self.scale / 2.0
+        self.comp.on(side, radius, self.plane, col)
 
     def change_tool(self, b: Block) -> None:
         """M6 puts the selected tool in the spindle; M61 Q says which one is there."""
@@ -431,6 +475,8 @@ class Interpreter:
     def go_home(self, b: Block, code: int) -> None:
         """G28/G30: rapid through the programmed point (if any axes are given) to the stored
         home, which is machine 0,0,0 unless G28.1/G30.1 stored another."""
+        if self.comp.side is not None:
+            raise BlockError("Cannot use G28 or G30 with cutter radius comp", b.g_col(0))
         home = self.offsets.home[code]
         given = [i for i, a in enumerate("XYZ") if a in b.words]
         if given:
@@ -506,6 +552,24 @@ class Interpreter:
             return
         if self.cycle.initial_level is not None:
             self.cycle.initial_level = None  # a motion other than a cycle ends the cycle's memory
+        if self.comp.active and code in (C.G_0, C.G_1, C.G_2, C.G_3, C.G_5, C.G_5_1, C.G_5_2):
+            self.compensated(b, code, machine)
+            return
+        if self.exit_start is not None and code in (C.G_2, C.G_3):
+            raise BlockError("The move just after exiting cutter compensation mode must be "
+                             "straight, not an arc", b.g_col(C.GROUP_MOTION))
+        if self.exit_start is not None and code in (C.G_0, C.G_1):
+            end = self.target(b, machine)
+            self.pos, self.exit_start = self.exit_start, None  # from where the tool is
+            if code == C.G_0:
+                self.rapid(b.line, end)
+                return
+            if self.feed == 0.0:
+                raise BlockError("Cannot do g1 with zero feed rate", b.g_col(C.GROUP_MOTION))
+            start, self.pos = self.pos, end
+            if end != start:
+                self.items.append(Line(start, end, b.line, self.feed / 60.0, self.control))
+            return
         if code == C.G_5_2:
             self.nurbs_point(b, b.g_col(C.GROUP_MOTION))
         elif code == C.G_0:
@@ -522,6 +586,30 @@ class Interpreter:
                 self.arc(b, start, end, code == C.G_2, b.g_col(C.GROUP_MOTION))
             else:
                 self.bezier(b, start, end, code == C.G_5_1, b.g_col(C.GROUP_MOTION))
+
+    def compensated(self, b: Block, code: int, machine: bool) -> None:
+        """A move with cutter compensation on: the programmed point moves as programmed,
+        the tool's path comes from gcode/comp.py."""
+        col = b.g_col(C.GROUP_MOTION)
+        if machine:
+            raise BlockError("Cannot use G53 with cutter radius comp", col)
+        if code not in (C.G_0, C.G_1, C.G_2, C.G_3):
+            raise unsupported(f"splines with cutter radius compensation ({C.g_name(code)})", col)
+        comp = self.comp
+        if comp.first:
+            comp.start(self.program_position())
+            comp.out = self.pos
+        start, end = self.pos, self.target(b, machine)
+        self.pos = end
+        p_end = self.program_position()
+        if code in (C.G_0, C.G_1):
+            if code == C.G_1 and self.feed == 0.0:
+                raise BlockError("Cannot do g1 with zero feed rate", col)
+            feed = math.inf if code == C.G_0 else self.feed / 60.0
+            comp.straight("rapid" if code == C.G_0 else "line", p_end, b.line, feed,
+                          self.control, col)
+        else:
+            self.arc(b, start, end, code == C.G_2, col)
 
     def arc(self, b: Block, start, end, clockwise: bool, col: int) -> None:
         w = b.words
@@ -561,6 +649,11 @@ class Interpreter:
         center[PLANE_AXES[plane][2]] = start[PLANE_AXES[plane][2]]
         turns = round(b.value("P", 1.0))
         rotation = -turns if clockwise else turns
+        if self.comp.active:
+            p_end = [v / s for v in pe]
+            self.comp.arc(clockwise, p_end, c, rotation, b.line, self.feed / 60.0, self.control,
+                          col)
+            return
         self.items.append(Arc.from_rotation(start, end, center, plane, rotation, b.line,
                                             self.feed / 60.0, self.control))
 

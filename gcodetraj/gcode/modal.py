@@ -40,8 +40,6 @@ UNSUPPORTED_G = {
     171: "UVW planes", 181: "UVW planes", 191: "UVW planes",
     330: "spindle-synchronised motion", 331: "rigid tapping",
     382: "probing", 383: "probing", 384: "probing", 385: "probing",
-    410: "cutter radius compensation", 420: "cutter radius compensation",
-    411: "dynamic cutter radius compensation", 421: "dynamic cutter radius compensation",
     432: "additional tool length offset",
     700: "lathe finishing cycle", 710: "lathe roughing cycles", 711: "lathe roughing cycles",
     712: "lathe roughing cycles", 720: "lathe roughing cycles", 721: "lathe roughing cycles",

@@ -1,7 +1,8 @@
 """The tool table, in LinuxCNC's format: one tool a line, ``T1 P1 Z1.5 D0.25 ;comment``.
 
 T is the tool number, P its pocket, X Y Z the length offsets, D the diameter (the cutter
-compensation radius is D/2); A B C U V W, I J Q (lathe) are read and kept out of the way.
+compensation radius is D/2), Q a lathe tool's orientation; A B C U V W, I J are read and
+kept out of the way.
 Values are in the table's units (mm unless told otherwise), stored here in mm.
 """
 
@@ -25,6 +26,7 @@ class Tool:
     offset: list = field(default_factory=lambda: [0.0, 0.0, 0.0])  # X Y Z, mm
     diameter: float = 0.0  # mm
     comment: str = ""
+    orientation: int = 0  # Q: lathe tool orientation (0: a mill tool)
 
 
 @dataclass
@@ -81,5 +83,5 @@ def read_tool_table(path, mm_per_unit: float = 1.0) -> ToolTable:
         table.tools[int(t)] = Tool(
             int(t), int(words.get("P", t)),
             [words.get(a, 0.0) * mm_per_unit for a in "XYZ"],
-            words.get("D", 0.0) * mm_per_unit, comment.strip())
+            words.get("D", 0.0) * mm_per_unit, comment.strip(), int(words.get("Q", 0)))
     return table
