@@ -110,3 +110,25 @@ def oword_program(rng: random.Random, depth: int = 3, jumps=("break", "continue"
     main = nest.body(depth, [])
     lines = ["G21 G17 G90 F600", "#<_k> = 0", "G0 X0 Y0 Z1", *nest.subs, *main, "M2"]
     return "\n".join(lines) + "\n"
+
+
+def comp_program(rng: random.Random) -> str:
+    """A random path of lines and R arcs under G41.1/G42.1 (random diameter), with an entry
+    and an exit move; often one that the tool cannot follow without gouging."""
+    side = rng.choice(("G41.1", "G42.1"))
+    lines = ["G21 G17 G90 F500", "G0 X-20 Y-20 Z1", f"{side} D{rng.choice((0.5, 1, 2, 4))}",
+             "G1 X0 Y0"]
+    x = y = 0.0
+    for _ in range(rng.randint(2, 8)):
+        nx, ny = rng.randint(-8, 8) * 2.5, rng.randint(-8, 8) * 2.5
+        if (nx, ny) == (x, y):
+            continue
+        if rng.random() < 0.4:
+            half = ((nx - x) ** 2 + (ny - y) ** 2) ** 0.5 / 2
+            radius = round(half * rng.choice((1.01, 1.5, 3)), 4) * rng.choice((1, -1))
+            lines.append(f"{rng.choice(('G2', 'G3'))} X{nx} Y{ny} R{radius}")
+        else:
+            lines.append(f"G1 X{nx} Y{ny}")
+        x, y = nx, ny
+    lines += ["G40", "G1 X40 Y40", "M2"]
+    return "\n".join(lines) + "\n"

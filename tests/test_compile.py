@@ -231,10 +231,12 @@ def test_npz_output_name_picks_the_npz_format(tmp_path):
 
 @pytest.fixture(scope="module")
 def cnc_samples(tmp_path_factory):
-    """The drilling (canned cycles, tool table) and O-word loop samples, compiled."""
+    """The drilling (canned cycles, tool table), O-word loop and compensated contour (G41 D2)
+    samples, compiled."""
     tmp = tmp_path_factory.mktemp("cnc")
     out = {}
-    for name, extra in (("drill", ["--tool-table", SAMPLES / "tools.tbl"]), ("oloop", [])):
+    tools = ["--tool-table", SAMPLES / "tools.tbl"]
+    for name, extra in (("drill", tools), ("oloop", []), ("contour", tools)):
         table = tmp / f"{name}.csv"
         res = run("compile", SAMPLES / f"{name}.ngc", "-o", table, "-q", *LIMITS, *extra)
         assert res.exit_code == 0, res.output
@@ -242,7 +244,7 @@ def cnc_samples(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("name", ["drill", "oloop"])
+@pytest.mark.parametrize("name", ["drill", "oloop", "contour"])
 def test_cycle_and_loop_samples_pass_verify(cnc_samples, name):
     table, extra = cnc_samples[name]
     res = run("verify", SAMPLES / f"{name}.ngc", table, *LIMITS, *extra)

@@ -329,3 +329,49 @@ def test_random_programs_give_items_or_clean_errors(seed):
         run("\n".join(lines) + "\n", GcodeOptions(loop_budget=20000))
     except ProgramErrors as e:
         assert all(isinstance(x, GcodetrajError) and x.spot and x.spot.line > 0 for x in e.errors)
+
+
+# ---- cutter radius compensation ------------------------------------------------------------------
+
+def _square(comp: str) -> str:
+    return (f"F100\nG0 X-10 Y-10\n{comp}\nG1 X0 Y0\nG1 X10\nG1 Y10\nG1 X0\nG1 Y0\nG40\nG1 X-10 Y-10\nM2")
+
+
+def test_g41_1_and_g42_1_offset_a_square_as_rs274_does():
+    """rs274 (LinuxCNC 2.9) gives these ends for the square, D2 (radius 1)."""
+    left = run(_square("G41.1 D2")).segments
+    assert [(s.kind, [round(v, 4) for v in s.end.tolist()[:2]]) for s in left] == [
+        ("rapid", [-10, -10]), ("line", [-0.7071, 0.7071]), ("arc", [0, 1]), ("line", [9, 1]),
+        ("line", [9, 9]), ("line", [1, 9]), ("line", [1, 0]), ("line", [-10, -10])]
+    right = run(_square("G42.1 D2")).segments  # outside: arcs of radius 1 round the corners
+    assert [(s.kind, [round(v, 4) for v in s.end.tolist()[:2]]) for s in right] == [
+        ("rapid", [-10, -10]), ("line", [0.4142, -1]), ("line", [10, -1]), ("arc", [11, 0]),
+        ("line", [11, 10]), ("arc", [10, 11]), ("line", [0, 11]), ("arc", [-1, 10]),
+        ("line", [-1, 0]), ("line", [-10, -10])]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("F100\nG41.1 D2\nG1 X0.5\nM2", "Length of cutter compensation entry move is not greater than "
+                                    "the tool radius"),
+    ("F100\nG41.1 D2\nG1 X5\nG40\nG2 X6 Y1 R1\nM2", "The move just after exiting cutter "
+                                                    "compensation mode must be straight"),
+    ("F100\nG41.1 D2\nG42.1 D2\nM2", "Cannot turn cutter radius comp on when already on"),
+    ("F100\nG41.1 D2\nG1 X10\nG1 Y10\nG1 X9.5\nG1 Y-5\nM2", "cannot be reached by the tool without gouging"),
+    ("F100\nG19 G41.1 D1\nM2", "Cutter radius compensation allowed only in XY, XZ planes"),
+    ("F100\nG41.1 D1\nG1 X5\nG81 X1 Z-1 R1\nM2", "Cannot use canned cycles with cutter compensation on"),
+])
+def test_compensation_errors_are_linuxcncs(text, message):
+    assert message in errors(text)[0].message
+
+
+def test_g41_d_reads_the_tool_table_radius(tmp_path):
+    table = tmp_path / "t.tbl"
+    table.write_text("T3 P3 Z0 D4\n")
+    segs = run("F100\nG41 D3\nG1 X10\nG1 Y10\nG40\nG1 X20\nM2", GcodeOptions(tool_table=str(table))).segments
+    # the entry ends 2 to the left of X10, pulled back to X8 by the inside corner after it
+    assert [round(v, 9) for v in segs[0].end.tolist()] == [8, 2, 0]
+
+
+def test_g41_without_a_table_says_so():
+    program = run("F100\nG41 D1\nG1 X10\nG40\nM2")
+    assert any("compensation radius taken as 0" in n for n in program.notes)

@@ -27,7 +27,7 @@ from gcodetraj.gcode.parse import parse_program
 
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
 from linuxcnc_cases import CORPUS, canon_moves, mismatches, options_for, without_zero_moves  # noqa: E402
-from program_gen import cycle_program, oword_program  # noqa: E402
+from program_gen import comp_program, cycle_program, oword_program  # noqa: E402
 
 RS274 = shutil.which("rs274")
 needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package linuxcnc-uspace) "
@@ -82,6 +82,25 @@ def test_random_canned_cycles_match_rs274(seed, tmp_path, zero_tools):
 def test_random_oword_nests_match_rs274(seed, tmp_path, zero_tools):
     text = oword_program(random.Random(1000 + seed), jumps=())
     assert _compare_text(text, tmp_path, zero_tools) == [], text
+
+
+@needs_rs274
+@pytest.mark.parametrize("seed", range(60))
+def test_random_compensated_paths_match_rs274(seed, tmp_path, zero_tools):
+    """Both accept the path and move alike, or both refuse it with the same message."""
+    text = comp_program(random.Random(2000 + seed))
+    program = tmp_path / "p.ngc"
+    program.write_text(text)
+    run = subprocess.run([RS274, "-g", "-t", str(zero_tools), str(program)], capture_output=True,
+                         text=True, timeout=60, stdin=subprocess.DEVNULL)
+    try:
+        ours = interpret(parse_program(text, str(program)), str(program))
+    except ProgramErrors as e:
+        assert run.returncode != 0, f"we refuse what rs274 runs: {e.errors[0]}\n{text}"
+        assert e.errors[0].message.split(" (")[0] in run.stderr, f"{e.errors[0]}\n{run.stderr}"
+        return
+    assert run.returncode == 0, f"rs274 refuses what we run: {run.stderr}\n{text}"
+    assert mismatches(ours.items, without_zero_moves(canon_moves(run.stdout))) == [], text
 
 
 def _corpus_programs() -> list[Path]:
