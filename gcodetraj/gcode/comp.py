@@ -74,11 +74,12 @@ class CutterComp:
         self.queue: list[Queued] = []
         self.endpoint: tuple | None = None  # where the queued moves start
         self.plane = "G17"
+        self.active = False
         self.out = (0.0, 0.0, 0.0)  # machine point where the last segment given out ends
 
-    @property
-    def active(self) -> bool:
-        return self.side is not None and self.radius > 0.0
+    def _set(self, side: int | None, radius: float = 0.0) -> None:
+        self.side, self.radius, self.first = side, radius, True
+        self.active = side is not None and radius > 0.0  # moves go through here
 
     # ---- switching ---------------------------------------------------------------------
 
@@ -89,15 +90,20 @@ class CutterComp:
             raise BlockError("Cannot turn cutter radius comp on when already on", col)
         if radius < 0.0:  # a negative radius means the other side
             radius, side = -radius, -side
-        self.side, self.radius, self.plane, self.first = side, radius, plane, True
+        self.plane = plane
+        self._set(side, radius)
 
     def off(self) -> bool:
         """G40: flush at the tool's point; True if the next move is the exit move."""
         exits = self.active and not self.first
         if exits:
             self.flush_at(self.current[0], self.current[1])
-        self.side, self.first = None, True
+        self._set(None)
         return exits
+
+    def reset(self) -> None:
+        """M2, M30, M60: compensation off without an exit move."""
+        self._set(None)
 
     def start(self, program_xyz) -> None:
         """The first move after G41/G42 starts where the tool is: there, programmed = actual."""

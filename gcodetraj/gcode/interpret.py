@@ -262,7 +262,7 @@ class Interpreter:
                 self.items.append(Stop(b.line, STOP_CODES[code]))
                 self.done = code in (C.M_2, C.M_30)
                 if self.done or code == C.M_60:
-                    self.comp.side, self.comp.first = None, True
+                    self.comp.reset()
 
     def before_motion(self, b: Block) -> int | None:
         """Events, dwell, modal settings and group-0 codes; returns the group-0 code."""

@@ -201,7 +201,7 @@ def decide_motion(block: Block, motion_mode: int | None) -> None:
     words = block.words
     has_axes = "X" in words or "Y" in words or "Z" in words or block.extra_axis is not None
     mode0 = block.g.get(0, (None,))[0]
-    covets = mode0 in AXIS_COVETING or block.g.get(8, (None,))[0] == 431
+    covets = mode0 in AXIS_COVETING or (8 in block.g and block.g[8][0] == 431)  # G43.1
     mode1 = block.g.get(1)
     if mode1 is not None:
         code, col = mode1
