@@ -139,7 +139,6 @@ class CutterComp:
     def _straight_next(self, kind, px, py, pz, line, feed, control, col):
         cx, cy, cz = self.current
         opx, opy, _ = self.program
-        end_x, end_y = cx, cy
         if px == opx and py == opy:  # no motion in the plane
             self._enqueue(Queued(kind, line, [cx, cy], pz, (0.0, 0.0), feed=feed, control=control))
             self.current = [cx, cy, pz]
