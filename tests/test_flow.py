@@ -19,7 +19,7 @@ from gcodetraj.gcode.parse import parse_program
 from gcodetraj.gcode.tools import read_tool_table
 
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
-from program_gen import cycle_program, oword_program  # noqa: E402
+from program_gen import comp_program, cycle_program, oword_program  # noqa: E402
 
 
 def run(text: str, options=None, name="t.ngc"):
@@ -311,10 +311,10 @@ def test_g10_l1_and_l10_write_the_table():
 
 # ---- fuzzing: random nests and cycles, then mangled ----------------------------------------------
 
-@pytest.mark.parametrize("seed", range(60))
+@pytest.mark.parametrize("seed", range(90))
 def test_random_programs_give_items_or_clean_errors(seed):
     rng = random.Random(seed)
-    text = oword_program(rng, depth=4) if seed % 2 else cycle_program(rng)
+    text = (oword_program(rng, depth=4), cycle_program(rng), comp_program(rng))[seed % 3]
     lines = text.splitlines()
     for _ in range(rng.randint(0, 4)):  # delete, duplicate or swap lines
         i, j = rng.randrange(len(lines)), rng.randrange(len(lines))
@@ -375,3 +375,19 @@ def test_g41_d_reads_the_tool_table_radius(tmp_path):
 def test_g41_without_a_table_says_so():
     program = run("F100\nG41 D1\nG1 X10\nG40\nM2")
     assert any("compensation radius taken as 0" in n for n in program.notes)
+
+
+# ---- inverse-time feed -------------------------------------------------------------------------------
+
+def test_g93_f_is_the_inverse_of_the_move_time():
+    segs = run("G93 G1 X30 F2\nG1 Y40 F0.5\nG94 G1 X0 F600\nM2").segments
+    assert [s.feed for s in segs] == pytest.approx([30 * 2 / 60, 40 * 0.5 / 60, 10.0])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("G93 G1 X1 F2\nG1 X2\nM2", "F word missing with inverse time g1 move"),
+    ("G93 G2 X2 R1\nM2", "F word missing with inverse time arc move"),
+    ("G93 F1 G81 X1 Z-1 R1\nM2", "Cannot use inverse time feed with canned cycles"),
+])
+def test_g93_errors(text, message):
+    assert errors(text)[0].message == message

@@ -278,7 +278,6 @@ def test_g80_next_to_another_motion_is_ignored():
 
 
 @pytest.mark.parametrize("text, feature, col", [
-    ("G93 G1 X1 F1", "inverse-time feed (G93)", 1),
     ("G95", "feed per revolution (G95)", 1),
     ("G38.2 Z-1 F1", "probing (G38.2)", 1),
     ("G33 Z-1 K1", "spindle-synchronised motion (G33)", 1),

@@ -68,6 +68,7 @@ class Interpreter:
         self.incremental = False
         self.arc_absolute = False
         self.retract_to_r = False  # G99 (True) or G98
+        self.inverse_time = False  # G93: F is 1 / (minutes the move takes)
         self.feed = 0.0  # mm/min
         self.speed = 0.0  # S, rpm
         self.spindle: str | None = None  # "M3", "M4" or None (stopped)
@@ -316,6 +317,8 @@ class Interpreter:
             self.arc_absolute = g[C.GROUP_ARC_DISTANCE][0] == C.G_90_1
         if C.GROUP_RETRACT in g:
             self.retract_to_r = g[C.GROUP_RETRACT][0] == C.G_99
+        if C.GROUP_FEED_MODE in g:
+            self.inverse_time = g[C.GROUP_FEED_MODE][0] == C.G_93
 
     # ---- tools --------------------------------------------------------------------------
 
@@ -536,6 +539,13 @@ class Interpreter:
         if end != start:
             self.items.append(Line(start, end, line, math.inf, self.control, "rapid"))
 
+    def move_feed(self, b: Block, length: float) -> float:
+        """Path speed of a feed move, mm/s: F (mm/min), or in G93 the move's length over the
+        1/F minutes it is to take."""
+        if not self.inverse_time:
+            return self.feed / 60.0
+        return length * b.words["F"][0] / 60.0
+
     def motion(self, b: Block, machine: bool) -> None:
         """The block's motion. The position moves to the programmed end before any check,
         so that a rejected move does not shift the moves after it."""
@@ -547,6 +557,8 @@ class Interpreter:
         if code != C.G_5:
             self.g5_tangent = None
         previous, self.motion_mode = self.motion_mode, code
+        if self.inverse_time and code not in (C.G_0, C.G_80):
+            self.check_inverse_time(b, code)
         if code in C.CANNED_CYCLES:
             run_cycle(self, b, code, previous)
             return
@@ -564,11 +576,12 @@ class Interpreter:
             if code == C.G_0:
                 self.rapid(b.line, end)
                 return
-            if self.feed == 0.0:
+            if self.feed == 0.0 and not self.inverse_time:
                 raise BlockError("Cannot do g1 with zero feed rate", b.g_col(C.GROUP_MOTION))
             start, self.pos = self.pos, end
             if end != start:
-                self.items.append(Line(start, end, b.line, self.feed / 60.0, self.control))
+                self.items.append(Line(start, end, b.line, self.move_feed(b, math.dist(start, end)),
+                                       self.control))
             return
         if code == C.G_5_2:
             self.nurbs_point(b, b.g_col(C.GROUP_MOTION))
@@ -578,14 +591,28 @@ class Interpreter:
             start, end = self.pos, self.target(b, machine)
             self.pos = end
             if code == C.G_1:
-                if self.feed == 0.0:
+                if self.feed == 0.0 and not self.inverse_time:
                     raise BlockError("Cannot do g1 with zero feed rate", b.g_col(C.GROUP_MOTION))
                 if end != start:
-                    self.items.append(Line(start, end, b.line, self.feed / 60.0, self.control))
+                    self.items.append(Line(start, end, b.line, self.move_feed(b, math.dist(start, end))
+                                           if self.inverse_time else self.feed / 60.0, self.control))
             elif code in (C.G_2, C.G_3):
                 self.arc(b, start, end, code == C.G_2, b.g_col(C.GROUP_MOTION))
             else:
                 self.bezier(b, start, end, code == C.G_5_1, b.g_col(C.GROUP_MOTION))
+
+    def check_inverse_time(self, b: Block, code: int) -> None:
+        col = b.g_col(C.GROUP_MOTION)
+        if code in C.CANNED_CYCLES:
+            raise BlockError("Cannot use inverse time feed with canned cycles", col)
+        if code not in (C.G_1, C.G_2, C.G_3):
+            raise unsupported(f"inverse-time feed with {C.g_name(code)}", col)
+        if "F" not in b.words:
+            kind = "g1" if code == C.G_1 else "arc"
+            raise BlockError(f"F word missing with inverse time {kind} move", col)
+        if b.words["F"][0] == 0.0:
+            raise BlockError("Cannot do g1 with zero feed rate" if code == C.G_1 else
+                             "Cannot make arc with zero feed rate", col)
 
     def compensated(self, b: Block, code: int, machine: bool) -> None:
         """A move with cutter compensation on: the programmed point moves as programmed,
@@ -603,9 +630,9 @@ class Interpreter:
         self.pos = end
         p_end = self.program_position()
         if code in (C.G_0, C.G_1):
-            if code == C.G_1 and self.feed == 0.0:
+            if code == C.G_1 and self.feed == 0.0 and not self.inverse_time:
                 raise BlockError("Cannot do g1 with zero feed rate", col)
-            feed = math.inf if code == C.G_0 else self.feed / 60.0
+            feed = math.inf if code == C.G_0 else self.move_feed(b, math.dist(start, end))
             comp.straight("rapid" if code == C.G_0 else "line", p_end, b.line, feed,
                           self.control, col)
         else:
@@ -619,7 +646,7 @@ class Interpreter:
             raise BlockError("R i j k words all missing for arc", col)
         if has_r and has_ijk:
             raise BlockError("Mixed radius ijk format for arc", col)
-        if self.feed == 0.0:
+        if self.feed == 0.0 and not self.inverse_time:
             raise BlockError("Cannot make arc with zero feed rate", col)
         plane = self.plane
         first, second, foreign, name = ARC_WORDS[plane]
@@ -649,13 +676,16 @@ class Interpreter:
         center[PLANE_AXES[plane][2]] = start[PLANE_AXES[plane][2]]
         turns = round(b.value("P", 1.0))
         rotation = -turns if clockwise else turns
+        feed = self.feed / 60.0
+        if self.inverse_time:  # the programmed arc's length over the time F gives
+            feed = self.move_feed(b, Arc.from_rotation(start, end, center, plane, rotation,
+                                                       b.line, 1.0, self.control).length)
         if self.comp.active:
             p_end = [v / s for v in pe]
-            self.comp.arc(clockwise, p_end, c, rotation, b.line, self.feed / 60.0, self.control,
-                          col)
+            self.comp.arc(clockwise, p_end, c, rotation, b.line, feed, self.control, col)
             return
-        self.items.append(Arc.from_rotation(start, end, center, plane, rotation, b.line,
-                                            self.feed / 60.0, self.control))
+        self.items.append(Arc.from_rotation(start, end, center, plane, rotation, b.line, feed,
+                                            self.control))
 
 
     def bezier(self, b: Block, start, end, quadratic: bool, col: int) -> None:

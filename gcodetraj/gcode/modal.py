@@ -45,7 +45,7 @@ UNSUPPORTED_G = {
     712: "lathe roughing cycles", 720: "lathe roughing cycles", 721: "lathe roughing cycles",
     722: "lathe roughing cycles", 760: "threading cycle",
     880: "boring with a manual retract, which a setpoint table cannot hold",
-    930: "inverse-time feed", 950: "feed per revolution",
+    950: "feed per revolution",
 }
 
 M_GROUPS = {
