@@ -34,7 +34,6 @@ needs_corpus = pytest.mark.skipif(not TESTS.is_dir(), reason=f"shared corpus not
 
 # case -> (feature named in the rejection, motions matched before the rejected line)
 UNSUPPORTED = {
-    "ccomp/lathe-comp": ("lathe tool orientation Q", 9),
     # rotary axes are out of scope (the issue leaves them out)
     "interp/unit-conversion": ("rotary/extra axis words (A)", 0),
 }

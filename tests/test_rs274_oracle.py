@@ -35,8 +35,8 @@ needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package
 # rs274's built-in tool table has non-zero lengths; programs without their own get zeros
 ZERO_TOOLS = "".join(f"T{t} P{t} Z0 D0\n" for t in range(100))
 # what we refuse and LinuxCNC runs: features not supported yet (rotary axes are out of scope)
-UNSUPPORTED_YET = ("rotary/extra axis words", "lathe tool orientation", "polar coordinates",
-                   "G6.2 NURBS", "in a rotated coordinate system")
+UNSUPPORTED_YET = ("rotary/extra axis words", "polar coordinates", "G6.2 NURBS",
+                   "in a rotated coordinate system")
 # known differences, and why
 KNOWN = {
     "linuxcnc/tests/interp/exists/test.ngc": "reads #99999 inside EXISTS[]; moves an A axis",

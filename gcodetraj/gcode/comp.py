@@ -74,6 +74,7 @@ class CutterComp:
         self.queue: list[Queued] = []
         self.endpoint: tuple | None = None  # where the queued moves start
         self.plane = "G17"
+        self.orientation = 0  # a lathe tool's (tool table Q): where its origin is from the nose
         self.active = False
         self.out = (0.0, 0.0, 0.0)  # machine point where the last segment given out ends
 
@@ -83,14 +84,14 @@ class CutterComp:
 
     # ---- switching ---------------------------------------------------------------------
 
-    def on(self, side: int, radius: float, plane: str, col: int) -> None:
+    def on(self, side: int, radius: float, plane: str, col: int, orientation: int = 0) -> None:
         if plane not in COMP_AXES:
             raise BlockError("Cutter radius compensation allowed only in XY, XZ planes", col)
         if self.side is not None:
             raise BlockError("Cannot turn cutter radius comp on when already on", col)
         if radius < 0.0:  # a negative radius means the other side
             radius, side = -radius, -side
-        self.plane = plane
+        self.plane, self.orientation = plane, orientation
         self._set(side, radius)
 
     def off(self) -> bool:
@@ -240,6 +241,10 @@ class CutterComp:
             raise BlockError("Tool radius not less than arc radius with comp", col)
         c_len = b_len / math.cos(a_ang)
         new_center = (end[0] + c_len * math.cos(ab), end[1] + c_len * math.sin(ab))
+        if self.orientation not in (0, 9):  # a lathe tool first moves its origin to the start
+            self._enqueue(Queued("line", line, [cx, cy], self.current[2], feed=feed,
+                                 control=control))
+            self.endpoint = (cx, cy)
         self._enqueue(Queued("arc", line, end, ez, center=new_center, turn=turn,
                              sweep=find_turn(cx, cy, *new_center, turn, *end), feed=feed,
                              control=control))
@@ -373,19 +378,30 @@ class CutterComp:
                 shift += 1
         self.queue.clear()
 
+    def _lathe_origin(self, a: float, b: float) -> tuple[float, float]:
+        """latheorigin_z/_x: a lathe tool's origin is off its nose centre by the radius."""
+        o, r = self.orientation, self.radius
+        if self.plane != "G18" or o in (0, 9):
+            return a, b
+        a += -r if o in (2, 7, 3) else r if o in (1, 5, 4) else 0.0  # Z
+        b += -r if o in (2, 6, 1) else r if o in (3, 8, 4) else 0.0  # X
+        return a, b
+
     def _segment(self, q: Queued):
         interp = self.interp
         ia, ib, ic = COMP_AXES[self.plane]
         s = interp.scale
         p = [0.0, 0.0, 0.0]
-        p[ia], p[ib], p[ic] = q.end[0] * s, q.end[1] * s, q.c * s
+        ea, eb = self._lathe_origin(*q.end)
+        p[ia], p[ib], p[ic] = ea * s, eb * s, q.c * s
         start, end = self.out, interp.offsets.to_machine(p)
         self.out = end
         if q.kind != "arc":
             return Line(start, end, q.line, q.feed, q.control, q.kind) if end != start else None
         # an arc that ends where it starts is a full turn, as in LinuxCNC's ARC_FEED
         c = [0.0, 0.0, 0.0]
-        c[ia], c[ib], c[ic] = q.center[0] * s, q.center[1] * s, 0.0
+        ca, cb = self._lathe_origin(*q.center)
+        c[ia], c[ib], c[ic] = ca * s, cb * s, 0.0
         center = list(interp.offsets.to_machine(c))
         normal = PLANE_AXES[self.plane][2]
         center[normal] = start[normal]

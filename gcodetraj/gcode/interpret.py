@@ -334,8 +334,9 @@ class Interpreter:
         if code in (C.G_41_1, C.G_42_1):
             if "D" not in b.words:
                 raise BlockError(f"{name[:3]}.1 with no D word", col)
-            if "L" in b.words:
-                raise unsupported(f"lathe tool orientation ({name} L)", b.col("L"))
+            orientation = int(b.value("L", 0))
+            if orientation and self.plane != "G18":
+                raise BlockError(f"{name[:3]}.1 with L word, but plane is not G18", b.col("L"))
             radius = b.words["D"][0] / 2.0
         else:
             number = b.value("D", self.tool if self.tool is not None else 0.0)
@@ -350,11 +351,11 @@ class Interpreter:
             elif tool is None and number != 0:
                 raise BlockError(f"Tool {int(number)} is not in the tool table "
                                  f"{self.tools.source}", b.col("D"))
-            if tool is not None and tool.orientation not in (0, 9):
-                raise unsupported(f"lathe tool orientation Q{tool.orientation} in cutter "
-                                  "radius compensation", col)
+            orientation = tool.orientation if tool else 0
+            if orientation not in (0, 9) and self.plane != "G18":
+                raise BlockError(f"{name} with lathe tool, but plane is not G18", col)
             radius = (tool.diameter if tool else 0.0) / self.scale / 2.0
-        self.comp.on(side, radius, self.plane, col)
+        self.comp.on(side, radius, self.plane, col, orientation)
 
     def change_tool(self, b: Block) -> None:
         """M6 puts the selected tool in the spindle; M61 Q says which one is there."""
