@@ -391,3 +391,27 @@ def test_g93_f_is_the_inverse_of_the_move_time():
 ])
 def test_g93_errors(text, message):
     assert errors(text)[0].message == message
+
+
+# ---- [gcode] in the machine file -------------------------------------------------------------------
+
+def test_machine_file_gcode_paths_are_relative_to_it(tmp_path):
+    from gcodetraj.config import load_machine
+
+    (tmp_path / "m").mkdir()
+    machine = tmp_path / "m" / "machine.toml"
+    machine.write_text('[gcode]\nblock_delete = true\ntool_table = "t.tbl"\nsubroutine_path = ["lib"]\n')
+    options = load_machine(str(machine)).gcode_options()
+    assert options.block_delete is True
+    assert options.tool_table == str(tmp_path / "m" / "t.tbl")
+    assert options.subroutine_path == (str(tmp_path / "m" / "lib"),)
+
+
+def test_machine_file_gcode_typos_are_errors_at_their_line(tmp_path):
+    from gcodetraj.config import load_machine
+
+    machine = tmp_path / "machine.toml"
+    machine.write_text('[gcode]\nblockdelete = true\n')
+    with pytest.raises(ConfigError) as info:
+        load_machine(str(machine))
+    assert info.value.spot.line == 2
