@@ -83,6 +83,7 @@ def _report(program, config, plan, table, check, wall) -> dict:
         "period_s": config.planner.period,
         "solver": plan.stats.to_json(),
         "verify": {c.name: {"ok": c.ok, "worst_ratio": c.worst_ratio, "where": c.where} for c in check.checks},
+        "notes": list(program.notes),  # what the interpreter read and ignored, or assumed
         "wall_time_s": wall,
     }
 
@@ -133,7 +134,7 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     if mode not in MODES:
         raise GcodetrajError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
     t0 = time.perf_counter()
-    program = load_program(path, start)
+    program = load_program(path, start, config.gcode_options())
     if not program.segments:
         raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
     plan = planner(mode)(program, config, progress)
@@ -169,7 +170,7 @@ def verify_program(program_path: str, table_path: str, config: MachineConfig, st
     from gcodetraj.gcode.load import load_program
     from gcodetraj.verify import verify_table
 
-    program = load_program(program_path, start)
+    program = load_program(program_path, start, config.gcode_options())
     table = read_table(table_path, program_path)
     return verify_table(table, _checked_path(program, program_path, table), config.limits.to_limits(),
                         config.planner.tolerance_for)
@@ -228,7 +229,7 @@ def pareto_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0), *, f
 
     if follow not in PARETO_PATHS:
         raise GcodetrajError(f"unknown path {follow!r}: expected one of {', '.join(PARETO_PATHS)}")
-    program = load_program(path, start)
+    program = load_program(path, start, config.gcode_options())
     curve = pareto_curve(program, path, fit, fit_points, end_rest=reparam == "linear")
     if curve.fit and follow == "moves":
         require_within_tolerance(curve, program, path, config.planner.tolerance_for)
@@ -372,7 +373,7 @@ def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0
     if isinstance(table, (str, os.PathLike)):
         table_path = os.fspath(table)
         table = read_table(table_path)
-    program = load_program(program_path, start)
+    program = load_program(program_path, start, config.gcode_options())
     if not program.segments:
         raise GcodetrajError("the program has no motion to simulate", SourceSpot(program_path))
     geometry = _checked_path(program, program_path, table)

@@ -144,9 +144,48 @@ def with_limits(fn):
     return fn
 
 
-def machine_config(machine, vmax, amax, jmax, tol, period=None, spans=None):
+# How programs are read (LinuxCNC's INI and tool table); [gcode] in the machine file.
+gcode_options = [
+    click.option("--block-delete", is_flag=True, default=None,
+                 help="Skip lines starting with '/' (LinuxCNC's block delete switch; off by default)."),
+    click.option("--tool-table", type=click.Path(dir_okay=False),
+                 help="LinuxCNC tool table (T1 P1 Z1.5 D0.25 ;comment, mm) for T, M6, G43 H, G10 L1."),
+    click.option("--subroutine-path", multiple=True, type=click.Path(file_okay=False),
+                 help="Folder where o<name> call finds name.ngc (repeatable; the program's own "
+                      "folder is searched last)."),
+]
+
+
+def with_gcode_options(fn):
+    for opt in reversed(gcode_options):
+        fn = opt(fn)
+    return fn
+
+
+def with_program_options(fn):
+    """check / parse: the machine file (for its [gcode] table) and the G-code reading flags."""
+    fn = click.option("--machine", type=click.Path(dir_okay=False),
+                      help="Machine file (TOML); its [gcode] table is read.")(fn)
+    return with_gcode_options(fn)
+
+
+def _gcode_overrides(block_delete, tool_table, subroutine_path) -> dict:
+    return {"block_delete": block_delete,
+            "tool_table": os.path.abspath(tool_table) if tool_table else None,
+            "subroutine_path": tuple(os.path.abspath(p) for p in subroutine_path) or None}
+
+
+def machine_config(machine, vmax=None, amax=None, jmax=None, tol=None, period=None, spans=None,
+                   block_delete=None, tool_table=None, subroutine_path=()):
     """The machine file (or the defaults) with the flags that were given laid over it."""
     from gcodetraj.config import load_machine
 
     return load_machine(machine, {"limits": {"vmax": vmax, "amax": amax, "jmax": jmax},
-                                  "planner": {"tolerance": tol, "period": period, "exact_spans": spans}})
+                                  "planner": {"tolerance": tol, "period": period, "exact_spans": spans},
+                                  "gcode": _gcode_overrides(block_delete, tool_table, subroutine_path)})
+
+
+def echo_notes(program) -> None:
+    """What the interpreter read and ignored, or assumed (a G43 H without a tool table ...)."""
+    for note in program.notes:
+        click.echo(note, err=True)

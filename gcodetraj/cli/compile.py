@@ -7,7 +7,7 @@ import time
 
 import click
 
-from gcodetraj.cli.common import DEFAULTS_HELP, machine_config, reported, with_limits
+from gcodetraj.cli.common import DEFAULTS_HELP, machine_config, reported, with_gcode_options, with_limits
 
 COMPILE_HELP = """Plan each PROGRAM and write its setpoint table.
 
@@ -52,6 +52,7 @@ def _columns(ctx, param, value):
 @click.argument("programs", metavar="PROGRAM...", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "output", help="Output table, or directory with several programs (see above).")
 @with_limits
+@with_gcode_options
 @click.option("--period", type=float, help="Servo period, s (default 0.001).")
 @click.option("--format", "fmt", type=click.Choice(["csv", "npz", "halstreamer"]),
               help="Table format (default: npz if -o ends in .npz, else csv).")
@@ -69,8 +70,8 @@ def _columns(ctx, param, value):
                                         "(default: [planner] exact_spans, else from the piece's length and turning).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary line (errors still print).")
 @reported
-def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt, columns, report_path,
-            workers, scheduler, mode, spans, quiet):
+def compile(programs, output, machine, vmax, amax, jmax, tol, start, block_delete, tool_table,
+            subroutine_path, period, fmt, columns, report_path, workers, scheduler, mode, spans, quiet):
     from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
     from gcodetraj.progress import progress_bar, wanted
 
@@ -82,7 +83,8 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, period, fmt
         raise click.UsageError("--columns goes with --format halstreamer")
     if scheduler and output == "-":
         raise click.UsageError("-o - (standard output) cannot be used with --scheduler")
-    config = machine_config(machine, vmax, amax, jmax, tol, period, spans)
+    config = machine_config(machine, vmax, amax, jmax, tol, period, spans, block_delete, tool_table,
+                            subroutine_path)
     try:
         jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"), mode)
     except BatchUsageError as e:

@@ -7,19 +7,22 @@ import sys
 
 import click
 
-from gcodetraj.cli.common import reported, start_option
+from gcodetraj.cli.common import echo_notes, machine_config, reported, start_option, with_program_options
 
 
 @click.command(short_help="Print a program's interpreted segments.", help="Print the interpreted segments of PROGRAM (mm, radians).")
 @click.argument("program", type=click.Path())
 @click.option("--format", "fmt", type=click.Choice(["jsonl", "text"]), default="jsonl", show_default=True)
 @start_option
+@with_program_options
 @reported
-def parse(program, fmt, start):
+def parse(program, fmt, start, machine, block_delete, tool_table, subroutine_path):
     from gcodetraj.gcode.load import load_program
     from gcodetraj.geometry.records import item_record
 
-    prog = load_program(program, start)
+    config = machine_config(machine, block_delete=block_delete, tool_table=tool_table, subroutine_path=subroutine_path)
+    prog = load_program(program, start, config.gcode_options())
+    echo_notes(prog)
     out = sys.stdout
     for item in prog.items:
         rec = item_record(item)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from gcodetraj.cli.common import machine_config, reported, with_limits
+from gcodetraj.cli.common import machine_config, reported, with_gcode_options, with_limits
 
 
 @click.command(short_help="Draw a table against its program and limits.", help="Draw PROGRAM's geometry against the planned path of TABLE (with zooms on the three "
@@ -20,10 +20,13 @@ from gcodetraj.cli.common import machine_config, reported, with_limits
 @click.option("-o", "outdir", type=click.Path(file_okay=False), help="Output directory.")
 @click.option("--format", "fmt", type=click.Choice(["png", "svg"]), default="png", show_default=True)
 @with_limits
+@with_gcode_options
 @reported
-def plot(program, table, outdir, fmt, machine, vmax, amax, jmax, tol, start):
+def plot(program, table, outdir, fmt, machine, vmax, amax, jmax, tol, start, block_delete, tool_table,
+         subroutine_path):
     from gcodetraj.plot.render import render_plots
 
-    config = machine_config(machine, vmax, amax, jmax, tol)
+    config = machine_config(machine, vmax, amax, jmax, tol, block_delete=block_delete, tool_table=tool_table,
+                            subroutine_path=subroutine_path)
     for path in render_plots(program, table, config, outdir, fmt, start):
         click.echo(path)

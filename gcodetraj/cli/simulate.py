@@ -9,7 +9,7 @@ import click
 from gcodetraj.cli.common import machine_config, reported, start_option
 
 
-@click.command(help="Simulate the feed drives of the machine file's [drive] section (default: the thesis's "
+@click.command(short_help="How the feed drives will follow a table.", help="Simulate the feed drives of the machine file's [drive] section (default: the thesis's "
                     "PD loop, kp 10000 1/s^2, kd 200 1/s, viscous friction compensation, 76.29 nm encoders, "
                     "0.2 ms sampling, setpoints linearly interpolated between rows) following TABLE, a setpoint "
                     "table of PROGRAM. Writes the actual positions (t, x, y, z, following error per axis, "
@@ -31,7 +31,7 @@ from gcodetraj.cli.common import machine_config, reported, start_option
 def simulate(program, table, output, report_path, plot_dir, machine, tol, start):
     from gcodetraj.api import simulate_program, write_simulation_outputs
 
-    config = machine_config(machine, None, None, None, None)
+    config = machine_config(machine)
     run = simulate_program(program, table, config, start, tolerance=tol, machine_path=machine)
     output = output or os.path.splitext(table)[0] + "-actual.csv"
     for path in write_simulation_outputs(run, output, report_path, plot_dir):

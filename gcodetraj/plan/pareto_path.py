@@ -34,7 +34,7 @@ class Curve:
 
 
 def _spot(path: str, line: int) -> SourceSpot:
-    from gcodetraj.gcode.load import read_text
+    from gcodetraj.gcode.source import read_text
 
     lines = read_text(path).splitlines()
     return SourceSpot(path, line, 1, lines[line - 1] if 0 < line <= len(lines) else "")

@@ -49,7 +49,7 @@ def render_plots(program_path: str, table_path: str, config, outdir: str | None 
         from gcodetraj.catch.plot import render_catch_plots
 
         return render_catch_plots(program_path, table_path, outdir, fmt)
-    program = load_program(program_path, start)
+    program = load_program(program_path, start, config.gcode_options())
     table = read_table(table_path, program_path)
     if not len(table) or not program.segments:
         raise GcodetrajError("nothing to plot: the program has no motion or the table no rows")
