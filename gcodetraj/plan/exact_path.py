@@ -117,7 +117,8 @@ class SmoothPath:
         self.breaks[-1] = 1.0
         self.length = sum(_sub_length(s) for s in self.subs)
 
-    def _u_derivs(self, u: np.ndarray) -> list[np.ndarray]:
+    def u_derivatives(self, u: np.ndarray) -> list[np.ndarray]:
+        """[s, s', s'', s'''] of the chain in its own parameter u (no end ramps), each (len(u), 3)."""
         out = [np.zeros((len(u), 3)) for _ in range(4)]
         k = np.clip(np.searchsorted(self.breaks, u, side="right") - 1, 0, len(self.subs) - 1)
         for i in np.unique(k):
@@ -135,7 +136,7 @@ class SmoothPath:
         g, g1, g2, g3 = (x[:, None] for x in self.ease.derivs(w))
         u = np.clip(g[:, 0], 0.0, 1.0)
         u[w <= 0.0], u[w >= 1.0] = 0.0, 1.0
-        s0, s1, s2, s3 = self._u_derivs(u)
+        s0, s1, s2, s3 = self.u_derivatives(u)
         return [s0, s1 * g1, s2 * g1**2 + s1 * g2, s3 * g1**3 + 3.0 * s2 * g1 * g2 + s1 * g3]
 
     def _u_of(self, w: np.ndarray) -> np.ndarray:
@@ -174,7 +175,7 @@ class SmoothPath:
     def turning(self) -> float:
         """Total tangent turning (rad), sampled: used only to choose the span count."""
         w = np.linspace(0.0, 1.0, 257)
-        _, s1, _, _ = self._u_derivs(w)
+        _, s1, _, _ = self.u_derivatives(w)
         n = np.linalg.norm(s1, axis=1, keepdims=True)
         t = s1 / np.where(n > 0, n, 1.0)
         return float(np.arccos(np.clip(np.einsum("ij,ij->i", t[1:], t[:-1]), -1, 1)).sum())
