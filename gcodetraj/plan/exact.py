@@ -58,8 +58,9 @@ MIN_SPANS, MAX_SPANS = EXACT_SPANS_RANGE
 EASE_SPANS = 2.0  # least width of each end ramp of g, in spans (see ramp_width)
 RAMP_STARTS = 2.0  # end ramps of line and arc pieces, in full-start distances (see _plan_chain)
 SUB_TOTAL = 160  # about this many constraint sub-intervals per piece (m per span, SUB_MIN..SUB_MAX)
-SUB_MIN, SUB_MAX = 2, 8
+SUB_MIN, SUB_MAX = 1, 8
 SUB_PLAIN = 4  # sub-intervals per span on pieces of lines and arcs only
+CURVE_SPANS = 1.5  # spans of a curved piece per span of a line's rule (see default_spans)
 FEED_SPANS = 16  # least spans of a piece held at its feed (see default_spans)
 SAFETY = 1.0 - 1e-9  # the guarantee keeps this much below the limits
 
@@ -88,16 +89,22 @@ def feed_held(chain: Chain, length: float, v: float, a: float, j: float) -> bool
     return feed < cap and length >= 2.0 * RAMP_STARTS * start_distance(feed, a, j)
 
 
-def default_spans(path: SmoothPath, v: float, a: float, held: bool = False) -> int:
+def default_spans(path: SmoothPath, v: float, a: float, held: bool = False, curved: bool = False) -> int:
     """More spans for longer pieces (per v^2/a, the distance of a full speed change) and for
     more turning (one per 15 degrees); at least 32, which keeps a straight line within a few
     per cent of the analytic jerk-limited time. A piece ``held`` at its feed (feed_held) has
     alpha flat but near the ends: no spans for length, at least FEED_SPANS (lines at the feed
     1.0-1.3 % slower than with 32, arcspiral.ngc's arcs 1.2 %, for half the solve time).
-    Turning still counts: the feed bound of a sub-interval loosens with the angle it spans."""
+    Turning still counts: the feed bound of a sub-interval loosens with the angle it spans.
+    A ``curved`` piece (a spline in it) gets CURVE_SPANS times as many, at most 192: its speed
+    changes along the whole piece (star 1.067 -> 1.054 of the v+a bound, butterfly 1.044 ->
+    1.031, bench/bench_exact.py)."""
     n = 8 + (0.0 if held else path.length / (v * v / a)) + path.turning() / (math.pi / 12)
     least = FEED_SPANS if held else 32
-    return int(np.clip(16 * math.ceil(n / 16), least, 128))  # multiples of 16: few solvers to build
+    if curved:
+        n, least = n * CURVE_SPANS, least * CURVE_SPANS
+    top = 192 if curved else 128
+    return int(np.clip(16 * math.ceil(n / 16), least, top))  # multiples of 16: few solvers to build
 
 
 class _Problem:
@@ -127,6 +134,7 @@ class _Problem:
         top = np.max(self.P[:, 0, :] / self.v)
         self.alpha_ref = 1.0 / top**2 if top > 0 else 1.0
         self.a_upper = self._a_upper()
+        self.sq = self._square_bounds(edges)
 
     def _a_upper(self) -> np.ndarray:
         """Velocity and feed as upper bounds on alpha over each sub-interval (physical units)."""
@@ -135,12 +143,42 @@ class _Problem:
             speed = np.linalg.norm(self.P[:, 0, :], axis=1)
             return np.minimum(per, np.where(np.isfinite(self.feed), (self.feed / speed) ** 2, np.inf))
 
+    def _square_bounds(self, edges: np.ndarray) -> np.ndarray:
+        """Linear upper bounds l0 (1 - t) + l1 t of f = s~_i'^2 (each axis) and |s~'|^2 (feed)
+        on each sub-interval, (S, 2 ends, 3 axes + feed): the chord through the end values plus
+        h^2/8 max |f''| (f'' = 2 (s~''^2 + s~' s~'''), bounded by P), or the constant P1^2 where
+        that is lower on average. Multiplied with alpha on its Bezier points (square_products)
+        they bound v^2 and the speed^2 where alpha is, not at the path's maximum."""
+        h, P1, P2, P3 = edges[1] - edges[0], self.P[:, 0], self.P[:, 1], self.P[:, 2]
+        sq = self.path.derivatives(edges)[1] ** 2
+        sq = np.hstack([sq, sq.sum(axis=1, keepdims=True)])
+        n1, n2, n3 = (np.linalg.norm(x, axis=1, keepdims=True) for x in (P1, P2, P3))
+        err = 0.25 * h * h * np.hstack([P2 * P2 + P1 * P3, n2 * n2 + n1 * n3])
+        chord = np.stack([sq[:-1] + err, sq[1:] + err], axis=1)
+        flat = np.hstack([P1 * P1, n1 * n1])[:, None, :]
+        use = chord.sum(axis=1, keepdims=True) < 2.0 * flat
+        return np.where(use, chord, flat) * (1 + 1e-12)
+
+    def square_products(self, alpha: np.ndarray) -> np.ndarray:
+        """Upper bounds of s~_i'^2 alpha (3 axes) and |s~'|^2 alpha (feed) on each sub-interval,
+        (S, 4): the largest Bezier point of the degree-4 product of the linear bound and alpha."""
+        a = np.maximum((self.ea @ alpha).reshape(-1, 4, 1), 0.0)
+        l0, l1 = self.sq[:, 0], self.sq[:, 1]
+        c = [l0 * a[:, 0], (3.0 * l0 * a[:, 1] + l1 * a[:, 0]) / 4.0, (l0 * a[:, 2] + l1 * a[:, 1]) / 2.0,
+             (l0 * a[:, 3] + 3.0 * l1 * a[:, 2]) / 4.0, l1 * a[:, 3]]
+        return np.max(np.stack(c), axis=0)
+
     def hull_params(self) -> np.ndarray:
+        """(part, axis, sub-interval) for the 7 per-axis parts, then the feed's (end, sub-interval)."""
         r, P, ax, n = self.alpha_ref, self.P, self.axes, self.n
         q = r**1.5 / self.j[ax]
+        v2 = self.v[ax] ** 2
         parts = [P[:, 1, ax] * r / self.a[ax], P[:, 0, ax] * r / self.a[ax] * n,
-                 P[:, 2, ax] * q, 3.0 * P[:, 1, ax] * q * n, P[:, 0, ax] * q * n * n]
-        return np.concatenate([c.T.ravel() for c in parts])  # (part, axis, sub-interval)
+                 P[:, 2, ax] * q, 3.0 * P[:, 1, ax] * q * n, P[:, 0, ax] * q * n * n,
+                 self.sq[:, 0, ax] * r / v2, self.sq[:, 1, ax] * r / v2]
+        with np.errstate(divide="ignore"):
+            f2 = np.where(np.isfinite(self.feed), r / self.feed**2, 0.0)
+        return np.concatenate([c.T.ravel() for c in parts] + [self.sq[:, 0, 3] * f2, self.sq[:, 1, 3] * f2])
 
     def state_bounds(self, alpha: np.ndarray):
         """Per sub-interval: max alpha, max |beta|, max |gamma| over its Bezier points."""
@@ -166,14 +204,14 @@ class _Problem:
         alpha (physical units): METHOD.md erratum 6 on each sub-interval."""
         A, B, G = (x[:, None] for x in self.state_bounds(alpha))
         P1, P2, P3 = self.P[:, 0], self.P[:, 1], self.P[:, 2]
-        return P1 * np.sqrt(A), P2 * A + P1 * B, np.sqrt(A) * (P3 * A + 3.0 * P2 * B + P1 * G)
+        v = np.sqrt(self.square_products(alpha)[:, :3])
+        return v, P2 * A + P1 * B, np.sqrt(A) * (P3 * A + 3.0 * P2 * B + P1 * G)
 
     def ratios(self, alpha: np.ndarray) -> tuple[float, float, float, float]:
         """Worst rigorous v, a, j, feed ratios of alpha (physical units) over every sub-interval."""
         bv, ba, bj = self.motion_bounds(alpha)
-        A = self.state_bounds(alpha)[0]
         with np.errstate(invalid="ignore", divide="ignore"):
-            rf = np.nanmax(np.linalg.norm(self.P[:, 0], axis=1) * np.sqrt(A) / self.feed)
+            rf = np.nanmax(np.sqrt(self.square_products(alpha)[:, 3]) / self.feed)
         return float(np.max(bv / self.v)), float(np.max(ba / self.a)), float(np.max(bj / self.j)), float(rf)
 
     def certify(self, alpha: np.ndarray) -> np.ndarray:
@@ -198,15 +236,16 @@ def shape_key(prob: _Problem, p: np.ndarray) -> tuple:
     """The hull NLP's data up to rounding and the order of the axes (the NLP is symmetric in
     them). Equal keys mean the same problem, so a cached x is that problem's solution."""
     na, S = max(len(prob.axes), 1), prob.n * prob.m
-    blocks = _rounded(p).reshape(5, na, S)
+    p = _rounded(p)
+    blocks = p[:7 * na * S].reshape(7, na, S)
     axes = sorted(blocks[:, a].tobytes() for a in range(na))
-    return (prob.n, prob.m, *axes, _rounded(prob.a_upper / prob.alpha_ref).tobytes())
+    return (prob.n, prob.m, *axes, p[7 * na * S:].tobytes())
 
 
 def _solve_hull(prob: _Problem, stats: PlanStats, solved: dict | None = None) -> np.ndarray:
     """The certified alpha of prob. ``solved`` maps shape_key to (x, failure) of earlier solves:
     a repeated piece (a pocket's equal corners and sides) reuses x and is certified on its own."""
-    p = prob.hull_params() if len(prob.axes) else np.zeros(5 * prob.n * prob.m)
+    p = prob.hull_params() if len(prob.axes) else np.zeros(9 * prob.n * prob.m)
     key = shape_key(prob, p) if solved is not None else None
     if key is not None and key in solved:
         x, failure = solved[key]
@@ -229,7 +268,7 @@ def _ipopt_hull(prob: _Problem, p: np.ndarray, stats: PlanStats) -> tuple[np.nda
     A0, B0, G0 = prob.state_bounds(x0)
     A0, B0, G0 = np.maximum(A0, X_MIN), B0 / n, G0 / n**2  # the NLP's units (exact_nlp.hull_solver)
     lbx = np.concatenate([np.full(n + 3 + S, X_MIN), np.zeros(2 * S)])
-    ubx = np.concatenate([np.full(n + 3, np.inf), prob.a_upper / prob.alpha_ref, np.full(2 * S, np.inf)])
+    ubx = np.full(n + 3 + 3 * S, np.inf)
     t0 = time.perf_counter()
     sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
     stats.solve_s += time.perf_counter() - t0
@@ -315,7 +354,7 @@ def _plan_chain(chain: Chain, limits, method, n_spans, stats, file, solved: dict
     probe = SmoothPath(chain, Ease(0.25))
     curved = any(isinstance(s.seg, Spline) for s in chain.subs)
     held = not curved and feed_held(chain, probe.length, float(v.min()), float(a.min()), float(j.min()))
-    n = int(n_spans) if n_spans is not None else default_spans(probe, float(v.min()), float(a.min()), held)
+    n = int(n_spans) if n_spans is not None else default_spans(probe, float(v.min()), float(a.min()), held, curved)
     # Lines and arcs: ramps of RAMP_STARTS start distances (to the feed where it is below v)
     # leave alpha room to shape the start (lines where v is reached 1.3 % above the analytic
     # time, not 4-7 %; pocket 1.1 % faster). On splines, where curvature mostly sets the

@@ -117,13 +117,20 @@ def hull_solver(n_spans: int, m: int, n_axes: int):
     ]).tocsc()
     x = ca.SX.sym("x", n + 3 * S)
     xa, A, B, G = x[:n], x[n:n + S], x[n + S:n + 2 * S], x[n + 2 * S:]
-    p = ca.SX.sym("p", 5 * na * S)
-    c = [[p[(i * na + a) * S:(i * na + a + 1) * S] for a in range(na)] for i in range(5)]
+    p = ca.SX.sym("p", 7 * na * S + 2 * S)
+    c = [[p[(i * na + a) * S:(i * na + a + 1) * S] for a in range(na)] for i in range(7)]
     g = [ca.mtimes(ca.DM(lin), x)]
     sa = ca.sqrt(A)
     for a in range(na):
         g.append(c[0][a] * A + c[1][a] * B - 1.0)
         g.append(sa * (c[2][a] * A + c[3][a] * B + c[4][a] * G) - 1.0)
+    # velocity per axis, then feed: the Bezier points of (l0 (1 - t) + l1 t) alpha, degree 4
+    bez = [ca.mtimes(ca.DM(sp.csc_matrix(ea[k::4])), xa) for k in range(4)]
+    feed = 7 * na * S
+    for l0, l1 in [(c[5][a], c[6][a]) for a in range(na)] + [(p[feed:feed + S], p[feed + S:])]:
+        g += [l0 * bez[0] - 1.0, (3.0 * l0 * bez[1] + l1 * bez[0]) / 4.0 - 1.0,
+              (l0 * bez[2] + l1 * bez[1]) / 2.0 - 1.0, (l0 * bez[3] + 3.0 * l1 * bez[2]) / 4.0 - 1.0,
+              l1 * bez[3] - 1.0]
     g = ca.vertcat(*g)
     nlp = {"x": x, "p": p, "f": _objective(xa, N), "g": g}
     return ca.nlpsol(f"exact_hull_{N}_{m}_{na}", "ipopt", nlp, _OPTS), x.numel(), g.numel()
