@@ -157,7 +157,8 @@ class _Problem:
         chord = np.stack([sq[:-1] + err, sq[1:] + err], axis=1)
         flat = np.hstack([P1 * P1, n1 * n1])[:, None, :]
         use = chord.sum(axis=1, keepdims=True) < 2.0 * flat
-        return np.where(use, chord, flat) * (1 + 1e-12)
+        out = np.where(use, chord, flat) * (1 + 1e-12)
+        return np.maximum(out, 1e-12 * out.max())  # rounding noise near rest: equal pieces, equal keys
 
     def square_products(self, alpha: np.ndarray) -> np.ndarray:
         """Upper bounds of s~_i'^2 alpha (3 axes) and |s~'|^2 alpha (feed) on each sub-interval,
