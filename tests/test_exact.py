@@ -38,6 +38,7 @@ from gcodetraj.plan.exact_path import (
     smooth_chains,
 )
 from gcodetraj.plan.exact_time import PathPiece
+from gcodetraj.plan.phase_plane import motion_time, speed_profile
 from gcodetraj.spline.bspline import clamped_knots
 from gcodetraj.verify import verify_table
 
@@ -381,3 +382,53 @@ def test_spans_option_and_its_errors(tmp_path):
     assert load_machine(str(machine)).planner.exact_spans == 24
     plan = plan_exact(_program(tmp_path, TWO_BLOCKS), load_machine(str(machine)))
     assert plan.trajectory.pieces[0].n_spans == 24
+
+
+# --- the velocity+acceleration lower bound (plan/phase_plane.py, bench/bench_exact.py) ------
+
+
+def _va_bound(program, limits=LIMITS, points=8000):
+    """Sum of the v+a time-optimal rest-to-rest times of exact mode's pieces (8k points per piece:
+    the bound falls towards its limit as the grid is refined, so this is the harder test)."""
+    return sum(motion_time(*speed_profile(SmoothPath(c, Ease(0.5)), limits, points)) for c in smooth_chains(program))
+
+
+@pytest.mark.parametrize("length", [100.0, 5.0])  # v reached; v not reached (triangle)
+def test_va_bound_on_a_line_is_the_trapezoid(tmp_path, length):
+    program = _program(tmp_path, f"G21 G90\nG0 X0 Y0\nF100000\nG1 X{length}\nM2\n")
+    v, a = 80.0, 500.0
+    exact = length / v + v / a if length >= v * v / a else 2.0 * math.sqrt(length / a)
+    assert _va_bound(program) == pytest.approx(exact, rel=1e-9)
+    feed = _program(tmp_path, f"G21 G90\nG0 X0 Y0\nF1200\nG1 X{length}\nM2\n")  # 20 mm/s
+    assert _va_bound(feed) == pytest.approx(length / 20.0 + 20.0 / a, rel=1e-9)
+
+
+def _bench_program(tmp_path, name, feed):
+    sys.path.insert(0, str(ROOT / "bench"))
+    from butterfly_sample import butterfly_gcode
+    from star_sample import star_gcode
+
+    return _program(tmp_path, {"star": star_gcode, "butterfly": butterfly_gcode}[name](feed_mm_min=feed))
+
+
+@pytest.mark.parametrize("name, feed, within", [("star", 3000, 1.06), ("butterfly", 2400, 1.06), ("star", 6000, 1.25)])
+def test_exact_mode_is_never_below_the_va_bound_and_close_to_it(tmp_path, name, feed, within):
+    program = _bench_program(tmp_path, name, feed)
+    plan = plan_exact(program, CONFIG)
+    ratio = plan.trajectory.duration / _va_bound(program)
+    assert 1.0 <= ratio <= within, ratio
+
+
+def test_a_motion_faster_than_the_va_bound_breaks_a_limit(tmp_path):
+    """The bound is a bound: exact mode's star run 3 % faster (time scaled by 0.97 brings the motion
+    under the bound) has some v or a above the limits in the dense check."""
+    program = _bench_program(tmp_path, "star", 3000)
+    plan = plan_exact(program, CONFIG)
+    bound = _va_bound(program)
+    piece = plan.trajectory.pieces[-1]
+    scale = 0.98 * bound / piece.duration  # new duration = 0.98 bound
+    fast = PathPiece(piece.path, piece.alpha / scale**2)
+    assert fast.duration < bound
+    out = fast.evaluate(np.linspace(0.0, fast.duration, 20001))
+    speed = np.linalg.norm(out[1], axis=1)
+    assert np.abs(out[1]).max() > 80.0 or np.abs(out[2]).max() > 500.0 or speed.max() > 50.0 * (1 + 1e-9)
