@@ -7,7 +7,10 @@ piece the time-optimal problem in the parameter domain is solved with hull-guara
 Bezier points of alpha, beta, gamma there and the path-derivative bounds there), which keeps
 the maxima of the path and of the states from meeting at different places of a wide span;
 with N = 150 the motion is within 7 % of the grid method's while the grid method breaks the
-limits. After every solve the rigorous bounds are re-evaluated in numpy and, if
+limits. Velocity and feed use the path's speed where alpha is (linear bounds of s~'^2 times
+alpha on its Bezier points, _Problem._square_bounds); against the phase-plane v+a bound
+(phase_plane.py, bench/bench_exact.py) the star and butterfly at their feeds are within 1.06.
+After every solve the rigorous bounds are re-evaluated in numpy and, if
 the solver left any ratio above 1, alpha is scaled down (v ~ sqrt(lambda), a ~ lambda,
 j ~ lambda^1.5), so the guarantee never rests on the solver's tolerance. If IPOPT fails the
 (scaled) initial guess is used: every positive alpha can be scaled into the limits, so a
