@@ -10,9 +10,8 @@ and |q'| sqrt(x) <= F. A backward pass gives the largest x from which the end is
 greedy forward pass the time-optimal profile under it; both are closed-form per step (the
 constraints are linear in x and y).
 
-Two uses: ``speed_profile(rest=True)`` is a lower bound on any motion along the piece that
-keeps the limits (bench/bench_exact.py measures exact mode against it); ``rest=False`` (free
-ends) is the speed envelope exact mode places its knots by (exact_warp.py).
+Rest to rest, its time is a lower bound on any motion along the piece that keeps the limits,
+jerk-limited or not: bench/bench_exact.py measures exact mode against it.
 """
 
 from __future__ import annotations
@@ -24,20 +23,19 @@ from gcodetraj.plan.exact_path import SmoothPath
 _STILL = 1e-12  # an axis whose |q_i'| is below this share of |q'| is not moving there
 
 
-def arc_length_grid(path: SmoothPath, points: int) -> tuple[np.ndarray, np.ndarray]:
-    """(u, s): points + 1 values of u in [0, 1] equally spaced in arc length s (trapezoid rule
-    on 8 times as many points)."""
+def arc_length_grid(path: SmoothPath, points: int) -> np.ndarray:
+    """points + 1 values of u in [0, 1] equally spaced in arc length (trapezoid rule on 8 times
+    as many points)."""
     u = np.linspace(0.0, 1.0, 8 * points + 1)
     speed = np.linalg.norm(path.u_derivatives(u)[1], axis=1)
     s = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
-    grid = np.linspace(0.0, s[-1], points + 1)
-    return np.interp(grid, s, u), grid
+    return np.interp(np.linspace(0.0, s[-1], points + 1), s, u)
 
 
-def speed_profile(path: SmoothPath, limits, points: int, rest: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """(u, x): the grid and the time-optimal x = (du/dt)^2 on it; ``rest``: x = 0 at both ends."""
+def speed_profile(path: SmoothPath, limits, points: int) -> tuple[np.ndarray, np.ndarray]:
+    """(u, x): the grid and the time-optimal x = (du/dt)^2 on it, at rest at both ends."""
     v, a = (np.asarray(x, dtype=float) for x in limits[:2])
-    u, _ = arc_length_grid(path, points)
+    u = arc_length_grid(path, points)
     _, q1, q2, _ = path.u_derivatives(u)
     sub = np.clip(np.searchsorted(path.breaks, u, side="right") - 1, 0, len(path.subs) - 1)
     feed = np.array([s.seg.feed for s in path.subs], dtype=float)[sub]
@@ -56,8 +54,7 @@ def speed_profile(path: SmoothPath, limits, points: int, rest: bool = True) -> t
         dr = r[:, None, :] - r[:, :, None]
         pair = np.where(dr > 0, (c[:, :, None] + c[:, None, :]) / dr, np.inf)
     cap = np.minimum(cap, pair.reshape(len(u), -1).min(axis=1))
-    if rest:
-        cap[0] = cap[-1] = 0.0
+    cap[0] = cap[-1] = 0.0
     d = np.diff(u)
     return u, _forward(_backward(cap, c, r, d), c, r, d)
 
