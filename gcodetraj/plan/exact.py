@@ -138,6 +138,9 @@ class _Problem:
         self.alpha_ref = 1.0 / top**2 if top > 0 else 1.0
         self.a_upper = self._a_upper()
         self.sq = self._square_bounds(edges)
+        # speed rows in the NLP on curves only: on lines and arcs |s~'| is flat but in the end
+        # ramps, and the rows cost 2.5x the CPU for 0.1 % (pocket); certify uses them always
+        self.speed_rows = any(isinstance(sub.seg, Spline) for sub in path.subs)
 
     def _a_upper(self) -> np.ndarray:
         """Velocity and feed as upper bounds on alpha over each sub-interval (physical units)."""
@@ -243,7 +246,7 @@ def shape_key(prob: _Problem, p: np.ndarray) -> tuple:
     p = _rounded(p)
     blocks = p[:7 * na * S].reshape(7, na, S)
     axes = sorted(blocks[:, a].tobytes() for a in range(na))
-    return (prob.n, prob.m, *axes, p[7 * na * S:].tobytes())
+    return (prob.n, prob.m, prob.speed_rows, *axes, p[7 * na * S:].tobytes())
 
 
 def _solve_hull(prob: _Problem, stats: PlanStats, solved: dict | None = None) -> np.ndarray:
@@ -266,13 +269,14 @@ def _solve_hull(prob: _Problem, stats: PlanStats, solved: dict | None = None) ->
 def _ipopt_hull(prob: _Problem, p: np.ndarray, stats: PlanStats) -> tuple[np.ndarray, str]:
     """(x, failure): the hull NLP's alpha / alpha_ref, or the scaled guess and why."""
     n, S = prob.n, prob.n * prob.m
-    solver, _, _ = hull_solver(n, prob.m, max(len(prob.axes), 1))
+    solver, _, _ = hull_solver(n, prob.m, max(len(prob.axes), 1), prob.speed_rows)
     x0 = prob.certify(prob.guess() * prob.alpha_ref) / prob.alpha_ref  # a feasible start
     x0 = np.maximum(x0, X_MIN)
     A0, B0, G0 = prob.state_bounds(x0)
     A0, B0, G0 = np.maximum(A0, X_MIN), B0 / n, G0 / n**2  # the NLP's units (exact_nlp.hull_solver)
     lbx = np.concatenate([np.full(n + 3 + S, X_MIN), np.zeros(2 * S)])
-    ubx = np.full(n + 3 + 3 * S, np.inf)
+    a_top = np.full(S, np.inf) if prob.speed_rows else prob.a_upper / prob.alpha_ref
+    ubx = np.concatenate([np.full(n + 3, np.inf), a_top, np.full(2 * S, np.inf)])
     t0 = time.perf_counter()
     sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)
     stats.solve_s += time.perf_counter() - t0
