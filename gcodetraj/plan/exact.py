@@ -65,6 +65,7 @@ SUB_MIN, SUB_MAX = 1, 8
 SUB_PLAIN = 4  # sub-intervals per span on pieces of lines and arcs only
 CURVE_SPANS = 1.5  # spans of a curved piece per span of a line's rule (see default_spans)
 FEED_SPANS = 16  # least spans of a piece held at its feed (see default_spans)
+SPEED_BINDS = 0.4  # share of sub-intervals where v or F caps alpha first: speed rows (see _Problem)
 SAFETY = 1.0 - 1e-9  # the guarantee keeps this much below the limits
 
 
@@ -105,7 +106,7 @@ def default_spans(path: SmoothPath, v: float, a: float, held: bool = False, curv
     n = 8 + (0.0 if held else path.length / (v * v / a)) + path.turning() / (math.pi / 12)
     least = FEED_SPANS if held else 32
     if curved:
-        n, least = n * CURVE_SPANS, least * CURVE_SPANS
+        n *= CURVE_SPANS
     top = 192 if curved else 128
     return int(np.clip(16 * math.ceil(n / 16), least, top))  # multiples of 16: few solvers to build
 
@@ -138,9 +139,13 @@ class _Problem:
         self.alpha_ref = 1.0 / top**2 if top > 0 else 1.0
         self.a_upper = self._a_upper()
         self.sq = self._square_bounds(edges)
-        # speed rows in the NLP on curves only: on lines and arcs |s~'| is flat but in the end
-        # ramps, and the rows cost 2.5x the CPU for 0.1 % (pocket); certify uses them always
-        self.speed_rows = any(isinstance(sub.seg, Spline) for sub in path.subs)
+        # speed rows in the NLP only on curves where velocity or feed caps alpha before the
+        # acceleration and jerk terms do on SPEED_BINDS of the sub-intervals or more (star F50
+        # 71 %, butterfly F40 89 %, corpus NURBS 88-94 %; tut.ngc's short fast splines 34 % and
+        # the star at F100 17 % gain nothing from them). On lines and arcs |s~'| is flat but in
+        # the end ramps (the rows cost the pocket 2.5x the CPU for 0.1 %). certify uses them always.
+        curved = any(isinstance(sub.seg, Spline) for sub in path.subs)
+        self.speed_rows = curved and float(np.mean(self.a_upper < self._motion_cap())) >= SPEED_BINDS
 
     def _a_upper(self) -> np.ndarray:
         """Velocity and feed as upper bounds on alpha over each sub-interval (physical units)."""
@@ -194,14 +199,18 @@ class _Problem:
         G = np.abs(self.eg @ alpha).reshape(-1, 2).max(axis=1)
         return A, B, G
 
+    def _motion_cap(self) -> np.ndarray:
+        """Per sub-interval, alpha under the alpha terms alone of the acceleration and jerk
+        bounds (P2 A <= a, P3 A^1.5 <= j): above what those limits allow."""
+        with np.errstate(divide="ignore"):
+            return np.minimum(np.min(self.a / self.P[:, 1], axis=1), np.min((self.j / self.P[:, 2]) ** (2 / 3), axis=1))
+
     def guess(self) -> np.ndarray:
         """Alpha points under every local cap they act on, in units of alpha_ref: speed and
         feed, and the alpha terms alone of the acceleration and jerk bounds (P2 A <= a,
         P3 A^1.5 <= j); certify then scales for the beta and gamma terms."""
         ub = np.full(self.n + 3, np.inf)
-        with np.errstate(divide="ignore"):
-            cap = np.minimum(np.min(self.a / self.P[:, 1], axis=1), np.min((self.j / self.P[:, 2]) ** (2 / 3), axis=1))
-        per_span = np.minimum(self.a_upper, cap).reshape(self.n, self.m).min(axis=1) / self.alpha_ref
+        per_span = np.minimum(self.a_upper, self._motion_cap()).reshape(self.n, self.m).min(axis=1) / self.alpha_ref
         for k in range(self.n):
             ub[k:k + 4] = np.minimum(ub[k:k + 4], per_span[k])
         return np.maximum(np.minimum(ub, 1.0), X_MIN)
