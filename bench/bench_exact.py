@@ -6,8 +6,9 @@ bound: v 80, a 500, j 10000 and each program's feed, on our star (F50) and butte
 reconstructions and corpus NURBS programs. For each, the time-optimal rest-to-rest traversal
 of exact mode's pieces under per-axis v and a and the feed, no jerk (bench/va_bound.py): no
 trajectory along the path that keeps the limits is faster. First its grid convergence
-(2k, 8k, 32k points per piece), then exact-mode motion time / bound and solve time (IPOPT,
-solver built beforehand). Corpus programs: their G5.2 pieces (their short G0/G1 moves are
+(2k, 8k, 32k points per piece), then exact-mode motion time / bound, solve time (IPOPT wall
+time, solver built beforehand) and the plan's CPU time (the machine may be shared: CPU time is
+the steadier figure). Corpus programs: their G5.2 pieces (their short G0/G1 moves are
 jerk-bound, 1.2-1.8x the v+a bound whatever the planner) and the whole program.
 
 thesis: our reconstructions of the thesis's chapter-4 studies, hull-guaranteed (the product)
@@ -78,7 +79,7 @@ def run_bound() -> None:
     limits = config.limits.arrays()
     print(f"exact mode against the v+a bound (v {LIMITS[0]}, a {LIMITS[1]}, j {LIMITS[2]}, programmed F)")
     print(f"{'program':<24} {'N':>5} {'curves s':>9} {'bound s':>9} {'ratio':>6} {'program s':>9} {'bound s':>9} "
-          f"{'ratio':>6} {'solve s':>8}  bound at " + ", ".join(f"{g // 1000}k" for g in GRIDS))
+          f"{'ratio':>6} {'solve s':>8} {'cpu s':>6}  bound at " + ", ".join(f"{g // 1000}k" for g in GRIDS))
     for name, (source, spans) in BOUND_CASES.items():
         if isinstance(source, str) and not (CORPUS / source).exists():
             print(f"{name:<24} (corpus not present)")
@@ -89,13 +90,15 @@ def run_bound() -> None:
         bound_curves, bound_all = conv[-1], program_bound(program, limits, GRIDS[-1])
         for n in spans:
             plan_exact(program, config, n_spans=n)  # build the solvers once
+            cpu = time.process_time()
             plan = plan_exact(program, config, n_spans=n)
+            cpu = time.process_time() - cpu
             moving = [p for p in plan.trajectory.pieces if hasattr(p, "path")]
             t_curves = sum(p.duration for p in moving if is_curve(p.path.chain))
             t_all = plan.trajectory.duration
             label = "auto" if n is None else str(n)
             print(f"{name:<24} {label:>5} {t_curves:9.3f} {bound_curves:9.4f} {t_curves / bound_curves:6.3f} "
-                  f"{t_all:9.3f} {bound_all:9.4f} {t_all / bound_all:6.3f} {plan.stats.solve_s:8.3f}  "
+                  f"{t_all:9.3f} {bound_all:9.4f} {t_all / bound_all:6.3f} {plan.stats.solve_s:8.3f} {cpu:6.3f}  "
                   + ", ".join(f"{b:.5f}" for b in conv))
 
 
