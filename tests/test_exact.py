@@ -420,15 +420,24 @@ def test_exact_mode_is_never_below_the_va_bound_and_close_to_it(tmp_path, name, 
 
 
 def test_a_motion_faster_than_the_va_bound_breaks_a_limit(tmp_path):
-    """The bound is a bound: exact mode's star run 3 % faster (time scaled by 0.97 brings the motion
-    under the bound) has some v or a above the limits in the dense check."""
+    """The bound is a bound, and the check of it can fail: exact mode's star sped up to 0.98 of the
+    bound (alpha scaled up) breaks the velocity, acceleration or feed limit somewhere."""
     program = _bench_program(tmp_path, "star", 3000)
     plan = plan_exact(program, CONFIG)
     bound = _va_bound(program)
     piece = plan.trajectory.pieces[-1]
-    scale = 0.98 * bound / piece.duration  # new duration = 0.98 bound
+    scale = 0.98 * bound / piece.duration  # time scales by 1 / sqrt(alpha)
     fast = PathPiece(piece.path, piece.alpha / scale**2)
     assert fast.duration < bound
     out = fast.evaluate(np.linspace(0.0, fast.duration, 20001))
     speed = np.linalg.norm(out[1], axis=1)
     assert np.abs(out[1]).max() > 80.0 or np.abs(out[2]).max() > 500.0 or speed.max() > 50.0 * (1 + 1e-9)
+
+
+@pytest.mark.skipif(not NURBS.exists(), reason="corpus not present")
+def test_exact_mode_is_never_below_the_va_bound_on_a_corpus_nurbs():
+    """nurbs-xy.ngc: two quadratic NURBS pieces and the rapids around them (the rapids' short moves
+    are jerk-bound, so the whole program is further from the v+a bound than its curves)."""
+    program = load_program(str(NURBS))
+    ratio = plan_exact(program, CONFIG).trajectory.duration / _va_bound(program)
+    assert 1.0 <= ratio <= 1.12, ratio

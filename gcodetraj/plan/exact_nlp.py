@@ -12,7 +12,7 @@ METHOD.md erratum 6 applied per sub-interval), per sub-interval and axis
 where P1..P3 bound |s~'|, |s~''|, |s~'''| on s. Velocity (per axis) and feed are rows on
 the degree-4 Bezier points of l(w) alpha(w) <= v^2 (F^2), l a linear upper bound of s~_i'^2
 (|s~'|^2) on s (exact._Problem._square_bounds): the path's speed is taken where alpha is, not
-at its maximum over s (star 1.117 -> 1.067 of the v+a bound, butterfly 1.083 -> 1.044).
+at its maximum over s (same spans: star 1.117 -> 1.067 of the v+a bound, butterfly 1.083 -> 1.028).
 ``grid``: the exact nonlinear constraints only at the N + 1 knots (the STOTG baseline).
 Everything that depends on the path or the limits is a parameter.
 """
