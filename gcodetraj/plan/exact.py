@@ -146,13 +146,20 @@ class _Problem:
         # the end ramps (the rows cost the pocket 2.5x the CPU for 0.1 %). certify uses them always.
         curved = any(isinstance(sub.seg, Spline) for sub in path.subs)
         self.speed_rows = curved and float(np.mean(self.a_upper < self._motion_cap())) >= SPEED_BINDS
+        # an axis is never faster than the path: with the feed below every v the feed rows
+        # imply the velocity rows, which are left out (A keeps the velocity cap instead)
+        self.axis_rows = self.speed_rows and not bool(np.all(self.feed < self.v.min()))
+
+    def _v_upper(self) -> np.ndarray:
+        """Velocity as an upper bound on alpha over each sub-interval (physical units)."""
+        with np.errstate(divide="ignore"):
+            return np.min((self.v / self.P[:, 0, :]) ** 2, axis=1)
 
     def _a_upper(self) -> np.ndarray:
         """Velocity and feed as upper bounds on alpha over each sub-interval (physical units)."""
         with np.errstate(divide="ignore"):
-            per = np.min((self.v / self.P[:, 0, :]) ** 2, axis=1)
             speed = np.linalg.norm(self.P[:, 0, :], axis=1)
-            return np.minimum(per, np.where(np.isfinite(self.feed), (self.feed / speed) ** 2, np.inf))
+            return np.minimum(self._v_upper(), np.where(np.isfinite(self.feed), (self.feed / speed) ** 2, np.inf))
 
     def _square_bounds(self, edges: np.ndarray) -> np.ndarray:
         """Linear upper bounds l0 (1 - t) + l1 t of f = s~_i'^2 (each axis) and |s~'|^2 (feed)
@@ -255,7 +262,7 @@ def shape_key(prob: _Problem, p: np.ndarray) -> tuple:
     p = _rounded(p)
     blocks = p[:7 * na * S].reshape(7, na, S)
     axes = sorted(blocks[:, a].tobytes() for a in range(na))
-    return (prob.n, prob.m, prob.speed_rows, *axes, p[7 * na * S:].tobytes())
+    return (prob.n, prob.m, prob.speed_rows, prob.axis_rows, *axes, p[7 * na * S:].tobytes())
 
 
 def _solve_hull(prob: _Problem, stats: PlanStats, solved: dict | None = None) -> np.ndarray:
@@ -278,13 +285,14 @@ def _solve_hull(prob: _Problem, stats: PlanStats, solved: dict | None = None) ->
 def _ipopt_hull(prob: _Problem, p: np.ndarray, stats: PlanStats) -> tuple[np.ndarray, str]:
     """(x, failure): the hull NLP's alpha / alpha_ref, or the scaled guess and why."""
     n, S = prob.n, prob.n * prob.m
-    solver, _, _ = hull_solver(n, prob.m, max(len(prob.axes), 1), prob.speed_rows)
+    solver, _, _ = hull_solver(n, prob.m, max(len(prob.axes), 1), prob.speed_rows, prob.axis_rows)
     x0 = prob.certify(prob.guess() * prob.alpha_ref) / prob.alpha_ref  # a feasible start
     x0 = np.maximum(x0, X_MIN)
     A0, B0, G0 = prob.state_bounds(x0)
     A0, B0, G0 = np.maximum(A0, X_MIN), B0 / n, G0 / n**2  # the NLP's units (exact_nlp.hull_solver)
     lbx = np.concatenate([np.full(n + 3 + S, X_MIN), np.zeros(2 * S)])
-    a_top = np.full(S, np.inf) if prob.speed_rows else prob.a_upper / prob.alpha_ref
+    a_top = np.inf if prob.axis_rows else (prob._v_upper() if prob.speed_rows else prob.a_upper) / prob.alpha_ref
+    a_top = np.broadcast_to(a_top, (S,))
     ubx = np.concatenate([np.full(n + 3, np.inf), a_top, np.full(2 * S, np.inf)])
     t0 = time.perf_counter()
     sol = solver(x0=np.concatenate([x0, A0, B0, G0]), p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=0.0)

@@ -98,14 +98,14 @@ def sub_operators(n_spans: int, m: int) -> tuple[sp.csr_matrix, sp.csr_matrix, s
 
 
 @lru_cache(maxsize=32)
-def hull_solver(n_spans: int, m: int, n_axes: int, speed_rows: bool = True):
+def hull_solver(n_spans: int, m: int, n_axes: int, speed_rows: bool = True, axis_rows: bool = True):
     """(solver, n_x, n_g) for N spans with m constraint sub-intervals each and n_axes moving
     axes. x = [alpha points (N+3), A (S), B / N (S), G / N^2 (S)] with S = N m; p = 7 n_axes S
     coefficients ordered (pa2, pa1, pj3, pj2, pj1, lv0, lv1) x axis x sub-interval (the B and
     G ones already multiplied by N and N^2), then the feed's (lf0, lf1) x sub-interval. The
     first 14 S rows of g are linear (A, B, G above the Bezier points), then per axis the
-    acceleration and jerk rows, then with ``speed_rows`` the velocity and feed rows (without
-    them the caller bounds A by the velocity and feed instead)."""
+    acceleration and jerk rows, then with ``speed_rows`` the feed rows and with ``axis_rows``
+    the velocity rows (without them the caller bounds A by the feed and velocity instead)."""
     N, S, na = n_spans, n_spans * m, n_axes
     n = N + 3
     ea, eb, eg = sub_operators(N, m)
@@ -131,14 +131,14 @@ def hull_solver(n_spans: int, m: int, n_axes: int, speed_rows: bool = True):
     # velocity per axis, then feed: the Bezier points of (l0 (1 - t) + l1 t) alpha, degree 4
     bez = [ca.mtimes(ca.DM(sp.csc_matrix(ea[k::4])), xa) for k in range(4)]
     feed = 7 * na * S
-    ends = [(c[5][a], c[6][a]) for a in range(na)] + [(p[feed:feed + S], p[feed + S:])]
-    for l0, l1 in ends if speed_rows else []:
+    ends = [(c[5][a], c[6][a]) for a in range(na)] if axis_rows else []
+    for l0, l1 in ends + [(p[feed:feed + S], p[feed + S:])] if speed_rows else []:
         g += [l0 * bez[0] - 1.0, (3.0 * l0 * bez[1] + l1 * bez[0]) / 4.0 - 1.0,
               (l0 * bez[2] + l1 * bez[1]) / 2.0 - 1.0, (l0 * bez[3] + 3.0 * l1 * bez[2]) / 4.0 - 1.0,
               l1 * bez[3] - 1.0]
     g = ca.vertcat(*g)
     nlp = {"x": x, "p": p, "f": _objective(xa, N), "g": g}
-    return ca.nlpsol(f"exact_hull_{N}_{m}_{na}_{int(speed_rows)}", "ipopt", nlp, _OPTS), x.numel(), g.numel()
+    return ca.nlpsol(f"exact_hull_{N}_{m}_{na}_{int(speed_rows)}{int(axis_rows)}", "ipopt", nlp, _OPTS), x.numel(), g.numel()
 
 
 def grid_points(n_spans: int) -> np.ndarray:
