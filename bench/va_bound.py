@@ -6,6 +6,7 @@ that keeps the limits along the same path, jerk-limited or not, is faster."""
 from __future__ import annotations
 
 from gcodetraj.geometry.base import Dwell, Program
+from gcodetraj.geometry.spline import Spline
 from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, smooth_chains
 from gcodetraj.plan.phase_plane import motion_time, speed_profile
 
@@ -27,4 +28,5 @@ def program_bound(program: Program, limits, points: int = 32000, curves_only: bo
 
 
 def is_curve(chain: Chain) -> bool:
-    return any(type(s.seg).__name__ == "Spline" for s in chain.subs)
+    """Whether a piece has a spline in it (the G5.2 curves of a program)."""
+    return any(isinstance(s.seg, Spline) for s in chain.subs)
