@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import sys
 import tempfile
-from dataclasses import replace
 import time
+from dataclasses import replace
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -102,7 +102,7 @@ def sshape() -> None:
     config = _config(limits, gains)
     runs = {}
     for label, reparam in (("pareto-knee", "bspline"), ("pareto-linear", "linear")):
-        print(f"  $ gcodetraj pareto samples/sshape.ngc --path fit --vmax 80 --amax 500 --jmax 20000 --tmax 6"
+        print("  $ gcodetraj pareto samples/sshape.ngc --path fit --vmax 80 --amax 500 --jmax 20000 --tmax 6"
               + (" --reparam linear" if reparam == "linear" else "") + f" -o {label}.csv")
         t0 = time.perf_counter()
         runs[label] = (api.pareto_program(str(path), config, t_max=6.0, reparam=reparam, follow="fit"), time.perf_counter() - t0)

@@ -94,7 +94,7 @@ class _Nest:
                         *self.body(depth - 1, loops + [n]), f"o{n} while [#<_d{n}> LT {rng.randint(1, 3)}]"]
             elif kind == "call":
                 name = f"s{n}"
-                self.subs += [f"o<{name}> sub", f"  G1 X[#<_x> + #1] Y[#<_y> - #2]",
+                self.subs += [f"o<{name}> sub", "  G1 X[#<_x> + #1] Y[#<_y> - #2]",
                               *self.body(depth - 2, []), f"o<{name}> endsub"]
                 out.append(f"o<{name}> call [{rng.randint(-2, 2)}] [{rng.randint(-2, 2)}]")
         return out

@@ -113,3 +113,13 @@ def test_top_level_help_lists_every_command_whole():
     assert names >= {"catch", "check", "compile", "pareto", "parse", "plot", "verify"}
     for ln in lines:
         assert ln.rstrip().endswith(".") and "..." not in ln, ln
+
+
+@pytest.mark.parametrize("head", ["O1000\n", "%\nO1000 (PART 7)\n", "O0042\n"])
+def test_a_leading_program_number_is_accepted(tmp_path, head):
+    """Fanuc-style CAM output starts with a bare program number: it names the program, no more."""
+    prog = tmp_path / "fanuc.nc"
+    prog.write_text(head + "G21 G90\nG1 X10 F600\nM30\n" + ("%\n" if head.startswith("%") else ""))
+    res = run("check", prog)
+    assert res.exit_code == 0, res.output
+    assert "1 motion segments" in res.output

@@ -24,8 +24,17 @@ from gcodetraj.gcode.parse import ParsedProgram, parse_program
 from gcodetraj.geometry.base import Segment
 
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
-from linuxcnc_cases import (CORPUS, TESTS, CALL, canon_moves, cases, mismatches,  # noqa: E402
-                            options_for, rotation_of, without_zero_moves)
+from linuxcnc_cases import (  # noqa: E402
+    CALL,
+    CORPUS,
+    TESTS,
+    canon_moves,
+    cases,
+    mismatches,
+    options_for,
+    rotation_of,
+    without_zero_moves,
+)
 
 needs_corpus = pytest.mark.skipif(not TESTS.is_dir(), reason=f"shared corpus not found at {CORPUS} "
                                                           "(set GCODETRAJ_CORPUS)")

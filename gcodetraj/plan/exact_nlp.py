@@ -9,7 +9,10 @@ linear in x.
 alpha on s, B_s >= |those of beta|, G_s >= |those of gamma| (auxiliary bound variables,
 METHOD.md erratum 6 applied per sub-interval), per sub-interval and axis
     P2 A + P1 B <= a_lim,   sqrt(A) (P3 A + 3 P2 B + P1 G) <= j_lim,
-where P1..P3 bound |s~'|, |s~''|, |s~'''| on s; velocity and feed are upper bounds on A.
+where P1..P3 bound |s~'|, |s~''|, |s~'''| on s. Velocity (per axis) and feed are rows on
+the degree-4 Bezier points of l(w) alpha(w) <= v^2 (F^2), l a linear upper bound of s~_i'^2
+(|s~'|^2) on s (exact._Problem._square_bounds): the path's speed is taken where alpha is, not
+at its maximum over s (same spans: star 1.117 -> 1.067 of the v+a bound, butterfly 1.083 -> 1.028).
 ``grid``: the exact nonlinear constraints only at the N + 1 knots (the STOTG baseline).
 Everything that depends on the path or the limits is a parameter.
 """
@@ -95,13 +98,14 @@ def sub_operators(n_spans: int, m: int) -> tuple[sp.csr_matrix, sp.csr_matrix, s
 
 
 @lru_cache(maxsize=32)
-def hull_solver(n_spans: int, m: int, n_axes: int):
+def hull_solver(n_spans: int, m: int, n_axes: int, speed_rows: bool = True, axis_rows: bool = True):
     """(solver, n_x, n_g) for N spans with m constraint sub-intervals each and n_axes moving
-    axes. x = [alpha points (N+3), A (S), B / N (S), G / N^2 (S)] with S = N m; p = 5 n_axes S
-    coefficients ordered (pa2, pa1, pj3, pj2, pj1) x axis x sub-interval (the B and G ones
-    already multiplied by N and N^2). The first
-    14 S rows of g are linear (A, B, G above the Bezier points), then per axis the
-    acceleration and jerk rows."""
+    axes. x = [alpha points (N+3), A (S), B / N (S), G / N^2 (S)] with S = N m; p = 7 n_axes S
+    coefficients ordered (pa2, pa1, pj3, pj2, pj1, lv0, lv1) x axis x sub-interval (the B and
+    G ones already multiplied by N and N^2), then the feed's (lf0, lf1) x sub-interval. The
+    first 14 S rows of g are linear (A, B, G above the Bezier points), then per axis the
+    acceleration and jerk rows, then with ``speed_rows`` the feed rows and with ``axis_rows``
+    the velocity rows (without them the caller bounds A by the feed and velocity instead)."""
     N, S, na = n_spans, n_spans * m, n_axes
     n = N + 3
     ea, eb, eg = sub_operators(N, m)
@@ -117,16 +121,24 @@ def hull_solver(n_spans: int, m: int, n_axes: int):
     ]).tocsc()
     x = ca.SX.sym("x", n + 3 * S)
     xa, A, B, G = x[:n], x[n:n + S], x[n + S:n + 2 * S], x[n + 2 * S:]
-    p = ca.SX.sym("p", 5 * na * S)
-    c = [[p[(i * na + a) * S:(i * na + a + 1) * S] for a in range(na)] for i in range(5)]
+    p = ca.SX.sym("p", 7 * na * S + 2 * S)
+    c = [[p[(i * na + a) * S:(i * na + a + 1) * S] for a in range(na)] for i in range(7)]
     g = [ca.mtimes(ca.DM(lin), x)]
     sa = ca.sqrt(A)
     for a in range(na):
         g.append(c[0][a] * A + c[1][a] * B - 1.0)
         g.append(sa * (c[2][a] * A + c[3][a] * B + c[4][a] * G) - 1.0)
+    # velocity per axis, then feed: the Bezier points of (l0 (1 - t) + l1 t) alpha, degree 4
+    bez = [ca.mtimes(ca.DM(sp.csc_matrix(ea[k::4])), xa) for k in range(4)]
+    feed = 7 * na * S
+    ends = [(c[5][a], c[6][a]) for a in range(na)] if axis_rows else []
+    for l0, l1 in ends + [(p[feed:feed + S], p[feed + S:])] if speed_rows else []:
+        g += [l0 * bez[0] - 1.0, (3.0 * l0 * bez[1] + l1 * bez[0]) / 4.0 - 1.0,
+              (l0 * bez[2] + l1 * bez[1]) / 2.0 - 1.0, (l0 * bez[3] + 3.0 * l1 * bez[2]) / 4.0 - 1.0,
+              l1 * bez[3] - 1.0]
     g = ca.vertcat(*g)
     nlp = {"x": x, "p": p, "f": _objective(xa, N), "g": g}
-    return ca.nlpsol(f"exact_hull_{N}_{m}_{na}", "ipopt", nlp, _OPTS), x.numel(), g.numel()
+    return ca.nlpsol(f"exact_hull_{N}_{m}_{na}_{int(speed_rows)}{int(axis_rows)}", "ipopt", nlp, _OPTS), x.numel(), g.numel()
 
 
 def grid_points(n_spans: int) -> np.ndarray:

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gcodetraj.plan.exact_path import SmoothPath
 from gcodetraj.plan.exact_nlp import operators
+from gcodetraj.plan.exact_path import SmoothPath
 from gcodetraj.spline.bspline import nonzero_basis
 
 CELLS = 16  # cells per span
