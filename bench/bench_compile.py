@@ -1,14 +1,20 @@
-"""Benchmark of `gcodetraj compile`: motion time, wall time, contour error, throughput.
+"""Benchmark of `gcodetraj compile` (coupled mode): the table of issue 16.
 
-    python -m bench.bench_compile            # all studies (from the repository root)
-    python -m bench.bench_compile --quick    # samples at 0.2 mm only
+    python -m bench.bench_compile                  # peers, samples, CAM throughput
+    python -m bench.bench_compile --quick          # peers and samples at 0.2 mm only
+    python -m bench.bench_compile --scaling        # also CAM planning time at 1000/5000/20000 moves
 
-Prints, for each sample and tolerance, the motion time, the compile wall and CPU time (CPU
-time is the steadier figure on a shared machine), the worst limit ratio and the max contour
-error over the tolerance (must be <= 1), with the command line that reproduces it. Baselines measured in the same run: exact stop at every block (the motion
-time a naive planner gets) and, for wall time, the front end alone on the same program.
-Throughput is measured on a 5000-move CAM-style program of tiny G1 moves (written here,
-deterministic) at 0.01 mm.
+All with v 80, a 500, j 10000 per axis (mm/s, mm/s^2, mm/s^3). Printed:
+- peers: OMG-tools' pocket (samples/pocket.ngc from X3 Y0), the 40 x 30 mm square and the
+  line-arc-line at 0.2 and 0.01 mm, motion time against OMG-tools' published figures;
+- samples: every program in samples/ at 0.2 / 0.01 / 0.001 mm, coupled motion against exact
+  mode's (`--mode exact`) in the same run, compile wall time against the motion it plans, and
+  tut's 0.001 / 0.2 mm motion ratio;
+- cam: a 5000-move CAM-style program of tiny G1 moves (written here, deterministic) at 0.01 mm,
+  blocks per second of compile wall time (plan + sample + dense check), and with --scaling the
+  planning time alone at 1000 / 5000 / 20000 moves (it should grow linearly).
+Every compile passes the dense check (compile_program raises otherwise). Wall times depend on
+the machine's load; compare runs made back to back.
 """
 
 from __future__ import annotations
@@ -24,11 +30,19 @@ import numpy as np
 from gcodetraj.api import compile_program
 from gcodetraj.config import load_machine
 from gcodetraj.gcode.load import load_program
-from gcodetraj.plan.coupled import _Limits, rest_to_rest
-from gcodetraj.plan.pieces import build_pieces
+from gcodetraj.plan.coupled import plan_coupled
+from gcodetraj.plan.exact import plan_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 LIMITS = {"vmax": [80.0] * 3, "amax": [500.0] * 3, "jmax": [10000.0] * 3}
+LIM_FLAGS = "--vmax 80 --amax 500 --jmax 10000"
+SQUARE = "G21 G90 G17\nG1 X40 Y0 F99999\nG1 X40 Y30\nG1 X0 Y30\nG1 X0 Y0\nM2\n"
+LINE_ARC_LINE = "G21 G90 G17\nG1 X50 Y0 F99999\nG3 X60 Y10 I0 J10\nG1 X60 Y50\nM2\n"
+# OMG-tools' motion times (s) at 0.2 and 0.01 mm, from issue 16.
+PEERS = (("pocket", None, (3.0, 0.0, 0.0), (5.977, 7.048)),
+         ("square", SQUARE, (0.0, 0.0, 0.0), (2.310, 2.640)),
+         ("line-arc-line", LINE_ARC_LINE, (0.0, 0.0, 0.0), (1.546, 1.636)))
+SAMPLES = ("tut.ngc", "pocket.ngc", "star.ngc", "sshape.ngc", "gemini.ngc")
 
 
 def cam_program(n_moves: int = 5000, seed: int = 7) -> str:
@@ -46,58 +60,91 @@ def cam_program(n_moves: int = 5000, seed: int = 7) -> str:
     return "\n".join(lines) + "\n"
 
 
-def exact_stop_time(program, config) -> float:
-    lim = _Limits(config)
-    pieces = build_pieces(program, config.planner)
-    return sum(rest_to_rest(p, config.planner.control_points, lim).duration for p in pieces)
+def config_for(tol: float):
+    return load_machine(None, {"limits": LIMITS, "planner": {"tolerance": tol}})
 
 
-def study(path: Path, tol: float) -> dict:
-    config = load_machine(None, {"limits": LIMITS, "planner": {"tolerance": tol}})
-    t0 = time.perf_counter()
-    program = load_program(str(path))
-    front = time.perf_counter() - t0
+def compiled(path: Path, tol: float, start=(0.0, 0.0, 0.0)) -> dict:
+    """Compile (plan, sample, dense check) and time it."""
     t0, c0 = time.perf_counter(), time.process_time()
-    result = compile_program(str(path), config)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    r = result.report
-    worst = max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))
-    return {
-        "program": path.name, "tol": tol, "blocks": len(program.segments),
-        "motion_s": r["motion_time_s"], "exact_stop_s": exact_stop_time(program, config),
-        "wall_s": wall, "cpu_s": cpu, "front_s": front, "worst_ratio": worst,
-        "dev_over_tol": r["max_contour_error_ratio"],
-        "fallbacks": len(r["solver"]["fallbacks"]), "windows": r["solver"]["windows"],
-    }
+    r = compile_program(str(path), config_for(tol), start=start).report
+    return {"motion": r["motion_time_s"], "wall": time.perf_counter() - t0, "cpu": time.process_time() - c0,
+            "dev": r["max_contour_error_ratio"], "fallbacks": len(r["solver"]["fallbacks"]),
+            "worst": max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))}
 
 
-def show(row: dict, cmd: str) -> None:
-    print(f"{row['program']:<14} tol {row['tol']:<6g} blocks {row['blocks']:>5}  motion {row['motion_s']:7.3f} s "
-          f"(exact-stop {row['exact_stop_s']:7.3f} s, ratio {row['motion_s'] / row['exact_stop_s']:.3f})  "
-          f"wall {row['wall_s']:7.2f} s ({row['blocks'] / row['wall_s']:7.1f} blocks/s, "
-          f"front end {row['front_s'] / row['wall_s']:.3f} of it; cpu {row['cpu_s']:.2f} s, "
-          f"{row['blocks'] / row['cpu_s']:.1f} blocks/cpu-s)  worst limit {row['worst_ratio']:.4f}  "
-          f"dev/tol {row['dev_over_tol']:.3f}  windows {row['windows']} fallbacks {row['fallbacks']}")
-    print(f"    $ {cmd}")
+def peers(tmp: Path) -> None:
+    print("peers: coupled motion vs OMG-tools (s)")
+    print(f"  {'program':<14} {'tol':>5} {'coupled':>8} {'OMG':>6} {'ratio':>6} {'wall':>6} {'dev/tol':>7}")
+    for name, text, start, omg in PEERS:
+        path = ROOT / "samples" / "pocket.ngc" if text is None else tmp / f"{name}.ngc"
+        if text is not None:
+            path.write_text(text)
+        for tol, ref in zip((0.2, 0.01), omg):
+            row = compiled(path, tol, start)
+            print(f"  {name:<14} {tol:>5g} {row['motion']:8.3f} {ref:6.3f} {row['motion'] / ref:6.3f} "
+                  f"{row['wall']:6.2f} {row['dev']:7.3f}")
+    print(f"    $ gcodetraj compile samples/pocket.ngc --start 3,0,0 {LIM_FLAGS} --tol 0.2 (square and "
+          "line-arc-line: SQUARE, LINE_ARC_LINE in bench/bench_compile.py)")
+
+
+def samples(tols) -> None:
+    print("samples: coupled vs exact mode motion (s), compile wall (s)")
+    print(f"  {'program':<12} {'tol':>6} {'coupled':>8} {'exact':>8} {'c/e':>6} {'wall':>7} {'wall/motion':>11} "
+          f"{'dev/tol':>7} {'fallbacks':>9}")
+    tut = {}
+    for name in SAMPLES:
+        path = ROOT / "samples" / name
+        for tol in tols:
+            row = compiled(path, tol)
+            exact = plan_exact(load_program(str(path)), config_for(tol)).trajectory.duration
+            flag = "" if row["motion"] <= exact * (1 + 1e-9) else "  SLOWER THAN EXACT"
+            print(f"  {name:<12} {tol:>6g} {row['motion']:8.3f} {exact:8.3f} {row['motion'] / exact:6.3f} "
+                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['dev']:7.3f} "
+                  f"{row['fallbacks']:>9}{flag}")
+            if name == "tut.ngc":
+                tut[tol] = row["motion"]
+    if 0.001 in tut and 0.2 in tut:
+        print(f"  tut 0.001 / 0.2 mm motion: {tut[0.001] / tut[0.2]:.3f} (aim <= 1.25)")
+    print(f"    $ gcodetraj compile samples/NAME {LIM_FLAGS} --tol TOL [--mode exact] --report r.json")
+
+
+def cam(tmp: Path, scaling: bool) -> None:
+    path = tmp / "cam5000.ngc"
+    path.write_text(cam_program())
+    row = compiled(path, 0.01)
+    print(f"cam5000 at 0.01 mm: motion {row['motion']:.3f} s, wall {row['wall']:.2f} s "
+          f"({5000 / row['wall']:.1f} blocks/s), cpu {row['cpu']:.2f} s ({5000 / row['cpu']:.1f} blocks/cpu-s), "
+          f"dev/tol {row['dev']:.3f}, worst limit {row['worst']:.4f}, fallbacks {row['fallbacks']}")
+    print("    $ python -c 'from bench.bench_compile import cam_program; print(cam_program(), end=\"\")' "
+          f"> cam5000.ngc && gcodetraj compile cam5000.ngc {LIM_FLAGS} --tol 0.01")
+    if not scaling:
+        return
+    print("cam planning time (plan only) vs moves:")
+    for n in (1000, 5000, 20000):
+        p = tmp / f"cam{n}.ngc"
+        p.write_text(cam_program(n))
+        program = load_program(str(p))
+        t0 = time.perf_counter()
+        res = plan_coupled(program, config_for(0.01))
+        wall = time.perf_counter() - t0
+        print(f"  {n:>6} moves: plan {wall:7.2f} s, {n / wall:7.1f} blocks/s, {wall / n * 1e3:.3f} ms/block, "
+              f"motion {res.trajectory.duration:.3f} s")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="peers and samples at 0.2 mm only")
+    ap.add_argument("--scaling", action="store_true", help="CAM planning time at 1000/5000/20000 moves")
+    ap.add_argument("--only", choices=("peers", "samples", "cam"), help="one part of the table")
     args = ap.parse_args()
-    tols = (0.2,) if args.quick else (0.2, 0.01, 0.001)
-    lim = "--vmax 80 --amax 500 --jmax 10000"
-    for name in ("tut.ngc", "pocket.ngc"):
-        for tol in tols:
-            path = ROOT / "samples" / name
-            show(study(path, tol), f"gcodetraj compile samples/{name} {lim} --tol {tol} --report r.json")
-    if not args.quick:
-        with tempfile.TemporaryDirectory() as tmp:
-            cam = Path(tmp) / "cam5000.ngc"
-            cam.write_text(cam_program())
-            show(study(cam, 0.01), f"python -c 'from bench.bench_compile import cam_program; "
-                                   f"print(cam_program(), end=\"\")' > cam5000.ngc && "
-                                   f"gcodetraj compile cam5000.ngc {lim} --tol 0.01")
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.only in (None, "peers"):
+            peers(Path(tmp))
+        if args.only in (None, "samples"):
+            samples((0.2,) if args.quick else (0.2, 0.01, 0.001))
+        if args.only in (None, "cam") and not args.quick:
+            cam(Path(tmp), args.scaling)
 
 
 if __name__ == "__main__":

@@ -90,7 +90,8 @@ def test_fallback_when_every_solve_fails(monkeypatch):
     monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds: Failing())
     segs = polyline(ZIGZAG)
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
-    assert len(res.stats.fallbacks) == len(build_pieces(Program("z.nc", segs[0].start, segs), PlannerOptions()))
+    # every window falls back but the last: it holds only the committed tail, nothing to solve
+    assert len(res.stats.fallbacks) == len(build_pieces(Program("z.nc", segs[0].start, segs), PlannerOptions())) - 1
 
 
 def test_tightening_shortens_and_keeps_limits(monkeypatch):

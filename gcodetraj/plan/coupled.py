@@ -48,6 +48,9 @@ MIN_CONTROL = 7
 # A piece planned alone (stop to stop): bisection steps on its duration, and its most control
 # points (12 spans cannot shape a long acceleration-limited move: 24 % slow on a 300 mm line).
 ALONE_STEPS, ALONE_CONTROL = 10, 40
+# Chord length (mm) per two control points: v a / j of the thesis machine (80 mm/s, 500 mm/s^2,
+# 10000 mm/s^3), fixed so that the LP a window solves never loses freedom as a limit rises.
+POINT_SPACING = 4.0
 # Feed rows are most of a window LP's rows. Where even the shortest duration a window may try
 # keeps a piece's mean speed below this share of F, its LP leaves them out; the exact check then
 # holds the feed, and only a solution that fails it is solved again with the feed rows.
@@ -190,12 +193,14 @@ class _Horizon:
         self.max_window = config.planner.max_window
         self.lim = _Limits(config)
         self.caps = [self.lim.caps(p) for p in pieces]
-        # Control points grow with the length over which the jerk can reshape the motion.
-        self.scale = float(np.min(self.lim.v) * np.min(self.lim.a) / np.min(self.lim.j))
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
 
     def points(self, p: Piece, most: int) -> int:
-        return int(np.clip(MIN_CONTROL + round(2 * p.length / self.scale), MIN_CONTROL, most))
+        """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
+        with the limits: a count taken from v a / j (the distance of one jerk ramp) fell as a
+        limit rose, and fewer points ran slower (a 10 mm square at F600: 4.42 s at v 80, a 500,
+        j 10000, 5.86 s at ten times those; a 1.1 mm line at F300: +38 % with 10x the a)."""
+        return int(np.clip(MIN_CONTROL + round(2 * p.length / POINT_SPACING), MIN_CONTROL, most))
 
     def window_end(self, k: int, at_least: int) -> int:
         """Index after the window's last piece: covers the stopping distance, ends at a stop."""
@@ -290,7 +295,11 @@ def plan_coupled(program: Program, config: MachineConfig,
                  progress: Callable[[int, int], None] | None = None) -> PlanResult:
     """Plan the whole program; every committed piece has passed the exact hull check.
 
-    ``progress(done_pieces, total_pieces)``, if given, is called once per window."""
+    ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
+    from rest to rest that exact mode runs faster is then taken from exact mode (stretches.py)."""
+    # Deferred: plan/exact.py imports PlanResult from this module (until plan/base.py has it).
+    from gcodetraj.plan.stretches import Stretch, faster_of_both
+
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
     stats = PlanStats(pieces=len(pieces))
@@ -298,9 +307,11 @@ def plan_coupled(program: Program, config: MachineConfig,
     state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
     if pieces:
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    out: list[TrajectoryPiece] = _leading_dwells(program, state.p)
+    leading = _leading_dwells(program, state.p)
+    out: list[TrajectoryPiece] = list(leading)
     tail: list[PlannedPiece] = []
     tighten = _Tightener()
+    stretches: list = []  # from rest to rest, for the exact-mode comparison
     k = 0
     while k < len(pieces):
         end = hz.window_end(k, len(tail))
@@ -308,7 +319,7 @@ def plan_coupled(program: Program, config: MachineConfig,
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
         if end - k == 1 and not tail:  # a move from stop to stop: room for a full S-curve profile
-            ns = (max(ns[0], hz.points(win[0], ALONE_CONTROL)),)
+            ns = (ALONE_CONTROL,)
         safe = tail + [rest_to_rest(p, m, hz.lim) for p, m in zip(win[len(tail):], ns[len(tail):])]
         t_safe = np.array([s.duration for s in safe])
         t_ref = np.minimum(hz.reference_durations(win, ks, float(np.linalg.norm(state.v))), t_safe)
@@ -340,9 +351,17 @@ def plan_coupled(program: Program, config: MachineConfig,
             sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
-        for lam in LADDER:
+        if len(win) == 1 and tail:  # the committed tail alone: its duration is fixed, nothing to solve
+            chosen = safe
+        below = None  # the last rung that failed
+        for lam in LADDER if chosen is None else ():
             chosen = attempt((1 - lam) * t_ref + lam * t_safe)
-            if chosen is not None:
+            if chosen is not None and below is not None:  # one bisection step back towards it
+                closer = attempt((1 - 0.5 * (lam + below)) * t_ref + 0.5 * (lam + below) * t_safe)
+                chosen = closer if closer is not None else chosen
+            if chosen is None:
+                below = lam
+            else:
                 if len(win) == 1:
                     if not tail:  # a move between stops: its own duration is all there is
                         chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
@@ -367,9 +386,13 @@ def plan_coupled(program: Program, config: MachineConfig,
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
             if win[0].dwell_after > 0:
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
+            first = stretches[-1].end if stretches else len(leading)
+            stretches.append(Stretch(first, len(out), win[0].marks[-1][1], win[0].b,
+                                     sum(p.duration for p in out[first:])))
         tail = list(chosen[1:])
         k += 1
         if progress is not None:
             progress(k, len(pieces))
+    out = faster_of_both(program, config, out, stretches, stats)
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)

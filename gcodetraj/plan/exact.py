@@ -56,7 +56,7 @@ class ExactStats(PlanStats):
 
 MIN_SPANS, MAX_SPANS = EXACT_SPANS_RANGE
 EASE_SPANS = 2.0  # least width of each end ramp of g, in spans (see ramp_width)
-RAMP_STARTS = 2.0  # end ramps of line and arc pieces, in full-start distances (see _plan_chain)
+RAMP_STARTS = 2.0  # end ramps of line and arc pieces, in full-start distances (see plan_chain)
 SUB_TOTAL = 160  # about this many constraint sub-intervals per piece (m per span, SUB_MIN..SUB_MAX)
 SUB_MIN, SUB_MAX = 2, 8
 SUB_PLAIN = 4  # sub-intervals per span on pieces of lines and arcs only
@@ -297,7 +297,7 @@ def plan_exact(program: Program, config: MachineConfig, *, method: str = "hull",
     out = _leading_dwells(program, first.seg.at(np.array([first.u0]))[0])
     solved: dict = {}  # shape_key -> (x, failure), for this program only
     for chain in chains:
-        out.extend(_plan_chain(chain, limits, method, n_spans, stats, program.file, solved))
+        out.extend(plan_chain(chain, limits, method, n_spans, stats, program.file, solved))
     stats.windows = len(chains)
     stats.wall_s = time.perf_counter() - t_start
     return PlanResult(Trajectory(out), stats)
@@ -310,7 +310,8 @@ def ramp_width(length: float, n: int, v: float, a: float, j: float, starts: floa
     return float(np.clip(starts * d / length if length > 0 else 0.5, EASE_SPANS / n, 0.5))
 
 
-def _plan_chain(chain: Chain, limits, method, n_spans, stats, file, solved: dict) -> list:
+def plan_chain(chain: Chain, limits, method, n_spans, stats, file, solved: dict) -> list:
+    """One smooth chain from rest to rest: its PathPiece (and the dwell after it)."""
     v, a, j = limits
     probe = SmoothPath(chain, Ease(0.25))
     curved = any(isinstance(s.seg, Spline) for s in chain.subs)
