@@ -47,7 +47,7 @@ def test_limit_blind_point_count_breaks_it(monkeypatch):
         scale = float(np.min(self.lim.v) * np.min(self.lim.a) / np.min(self.lim.j))
         return int(np.clip(coupled.MIN_CONTROL + round(2 * p.length / scale), coupled.MIN_CONTROL, most))
     monkeypatch.setattr(coupled._Horizon, "points", old)
-    monkeypatch.setattr(stretches, "faster_of_both", lambda program, config, pieces, s, stats: pieces)
+    monkeypatch.setattr(stretches.ExactStretches, "faster_than", lambda self, i, time: None)
     assert motion(square(10.0), (10.0, 10.0, 10.0)) > 1.2 * motion(square(10.0))
 
 

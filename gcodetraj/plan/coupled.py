@@ -55,6 +55,11 @@ POINT_SPACING = 4.0
 # keeps a piece's mean speed below this share of F, its LP leaves them out; the exact check then
 # holds the feed, and only a solution that fails it is solved again with the feed rows.
 FEED_IDLE = 0.5
+# A stretch between rests is taken from exact mode without planning it coupled where exact mode
+# needs at most this share of the reference's time: on the samples at 0.2 mm the coupled plan
+# beat its reference by at most 11 %. (Any other stretch exact mode runs faster is still taken
+# after planning it, see stretches.py.)
+EXACT_FIRST = 0.85
 
 
 @dataclass
@@ -296,9 +301,9 @@ def plan_coupled(program: Program, config: MachineConfig,
     """Plan the whole program; every committed piece has passed the exact hull check.
 
     ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
-    from rest to rest that exact mode runs faster is then taken from exact mode (stretches.py)."""
+    from rest to rest that exact mode runs faster is taken from exact mode (stretches.py)."""
     # Deferred: plan/exact.py imports PlanResult from this module (until plan/base.py has it).
-    from gcodetraj.plan.stretches import Stretch, faster_of_both
+    from gcodetraj.plan.stretches import ExactStretches
 
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
@@ -311,9 +316,25 @@ def plan_coupled(program: Program, config: MachineConfig,
     out: list[TrajectoryPiece] = list(leading)
     tail: list[PlannedPiece] = []
     tighten = _Tightener()
-    stretches: list = []  # from rest to rest, for the exact-mode comparison
+    ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
+    exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
+    taken = {}  # first piece -> (stretch, its last piece, exact mode's pieces), not planned coupled
+    for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
+        ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
+        plan = exact.faster_than(n, EXACT_FIRST * ref)
+        if plan is not None:
+            taken[s] = (n, e, plan)
+    stretches: list[tuple[int, int]] = []  # out[first:end] of each stretch
     k = 0
     while k < len(pieces):
+        if k in taken:
+            _, e, plan = taken[k]
+            stretches.append((len(out), len(out) + len(plan)))
+            out.extend(plan)
+            state, tail, k = State(pieces[e].b.copy(), np.zeros(3), np.zeros(3)), [], e + 1
+            if progress is not None:
+                progress(k, len(pieces))
+            continue
         end = hz.window_end(k, len(tail))
         ks = range(k, end)
         win = pieces[k:end]
@@ -386,13 +407,21 @@ def plan_coupled(program: Program, config: MachineConfig,
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
             if win[0].dwell_after > 0:
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
-            first = stretches[-1].end if stretches else len(leading)
-            stretches.append(Stretch(first, len(out), win[0].marks[-1][1], win[0].b,
-                                     sum(p.duration for p in out[first:])))
+            stretches.append((stretches[-1][1] if stretches else len(leading), len(out)))
         tail = list(chosen[1:])
         k += 1
         if progress is not None:
             progress(k, len(pieces))
-    out = faster_of_both(program, config, out, stretches, stats)
+    played, done = [], 0
+    ahead = {n for n, _, _ in taken.values()}
+    for n, (first, end) in enumerate(stretches):
+        plan = None if n in ahead else exact.faster_than(n, sum(p.duration for p in out[first:end]))
+        if plan is not None:
+            played += out[done:first] + plan
+            done = end
+        if n in ahead or plan is not None:
+            stats.fallbacks.extend(exact.fallbacks[n])
+    out = played + out[done:]
+    stats.lp_solves += exact.stats.lp_solves
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)
