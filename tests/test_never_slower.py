@@ -12,7 +12,8 @@ from gcodetraj.emit.sample import sample
 from gcodetraj.gcode.load import load_program
 from gcodetraj.plan import stretches
 from gcodetraj.plan.coupled import plan_coupled
-from gcodetraj.plan.exact import plan_exact
+from gcodetraj.plan.exact import ExactStats, plan_chain, plan_exact
+from gcodetraj.plan.exact_path import smooth_chains
 from gcodetraj.plan.exact_time import PathPiece
 
 SAMPLES = Path(__file__).resolve().parents[1] / "samples"
@@ -60,7 +61,19 @@ def test_a_stretch_between_stops_is_replaced_alone(tmp_path):
     assert res.trajectory.duration <= plan_exact(program, config(0.001)).trajectory.duration * (1 + 1e-12)
 
 
-def test_rest_to_rest_bound_is_below_the_analytic_times():
+def test_rest_to_rest_bound_is_the_analytic_time():
     # long move: cruise at 100 for 1 - 100/500 of it; short move: triangle profile
     assert stretches.rest_to_rest_bound(100.0, 100.0, 500.0) == pytest.approx(1.2)
     assert stretches.rest_to_rest_bound(5.0, 100.0, 500.0) == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize("name", ("tut.ngc", "pocket.ngc", "star.ngc"))
+def test_chain_bounds_are_below_exact_mode(name):
+    """The bounds that decide whether exact mode is solved at all never exceed what it takes."""
+    program = load_program(str(SAMPLES / name))
+    v, a, j = config(0.2).limits.arrays()
+    exact = ExactStats()
+    for chain in smooth_chains(program):
+        bound = stretches.chain_bound(chain, v, a, j)
+        took = sum(p.duration for p in plan_chain(chain, (v, a, j), "hull", None, exact, program.file, {}))
+        assert 0.0 < bound <= took

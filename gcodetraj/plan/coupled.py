@@ -374,15 +374,9 @@ def plan_coupled(program: Program, config: MachineConfig,
 
         if len(win) == 1 and tail:  # the committed tail alone: its duration is fixed, nothing to solve
             chosen = safe
-        below = None  # the last rung that failed
         for lam in LADDER if chosen is None else ():
             chosen = attempt((1 - lam) * t_ref + lam * t_safe)
-            if chosen is not None and below is not None:  # one bisection step back towards it
-                closer = attempt((1 - 0.5 * (lam + below)) * t_ref + 0.5 * (lam + below) * t_safe)
-                chosen = closer if closer is not None else chosen
-            if chosen is None:
-                below = lam
-            else:
+            if chosen is not None:
                 if len(win) == 1:
                     if not tail:  # a move between stops: its own duration is all there is
                         chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)

@@ -60,6 +60,12 @@ def _traverse_time(length: float, va: float, vb: float, cap: float, a: float, j:
     return t + (cruise / peak if peak > 0 else 0.0)
 
 
+def rest_to_rest_time(length: float, cap: float, a: float, j: float) -> float:
+    """The jerk-limited S-curve time over a straight length from rest to rest: the least time
+    any motion with speed <= cap, |acceleration| <= a and |jerk| <= j along it can take."""
+    return _traverse_time(length, 0.0, 0.0, cap, a, j)
+
+
 def axis_caps(direction: np.ndarray, limits: np.ndarray) -> float:
     """Largest magnitude along a unit direction that keeps every axis within its limit."""
     comp = np.abs(direction)

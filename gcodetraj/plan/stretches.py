@@ -6,12 +6,14 @@ stretch from one rest to the next is a run of whole exact chains. Both plans of 
 and end at rest at the same programmed points and keep every guarantee (exact mode stays on the
 programmed path, so within any tolerance), so either may be played there: the faster is kept.
 
-Exact mode is solved only where it can win. A chain from rest to rest of length L takes at least
-L / V + V / A (2 sqrt(L / A) if L < V^2 / A), with V the largest path speed the limits and its
-feeds allow (|vmax| over the axes) and A = |amax|, the largest path acceleration; a stretch whose
-bounds add up to the time to beat is left alone (dense CAM code, where every tiny move is an
-exact chain of its own), and the solves stop once the chains planned so far plus the bounds of
-the rest reach it. Chains once solved are kept, so a stretch is never solved twice.
+Exact mode is solved only where it can win, by a lower bound of each chain's time from rest to
+rest: a straight chain is a 1-D motion with the per-axis limits projected on its direction, so
+no motion beats the jerk-limited S-curve there; any other chain of length L takes at least
+L / V + V / A (2 sqrt(L / A) if L < V^2 / A), with V its highest feed or |vmax| (the norm over
+the axes), and on a circle of radius R also sqrt(A R), and A = |amax|. A stretch whose bounds
+add up to the time to beat is left alone (dense CAM code, where every tiny move is an exact
+chain of its own), and the solves stop once the chains planned so far plus the bounds of the
+rest reach it. Chains once solved are kept, so a stretch is never solved twice.
 """
 
 from __future__ import annotations
@@ -21,7 +23,10 @@ import math
 import numpy as np
 
 from gcodetraj.config import MachineConfig
+from gcodetraj.errors import GcodetrajError
+from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Program
+from gcodetraj.plan import reference
 from gcodetraj.plan.exact import ExactStats, plan_chain
 from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, smooth_chains
 
@@ -55,6 +60,23 @@ def _groups(chains: list[Chain], ends: list[tuple[int, np.ndarray]]) -> list[lis
     return out
 
 
+def chain_bound(chain: Chain, v: np.ndarray, a: np.ndarray, j: np.ndarray) -> float:
+    """A lower bound of exact mode's time for the chain from rest to rest, with its dwell."""
+    feed = max(s.seg.feed for s in chain.subs)
+    length = SmoothPath(chain, Ease(0.5)).length
+    segs = [s.seg for s in chain.subs]
+    if all(s.kind in ("line", "rapid") for s in segs):  # joined C2, so collinear: one direction
+        d = segs[0].end - segs[0].start
+        d = d / np.linalg.norm(d)
+        cap = min(reference.axis_caps(d, v), feed)
+        least = reference.rest_to_rest_time(length, cap, reference.axis_caps(d, a), reference.axis_caps(d, j))
+        return least * (1.0 - 1e-9) + chain.dwell_after  # the profile's bisection: rounding only
+    speed, accel = min(float(np.linalg.norm(v)), feed), float(np.linalg.norm(a))
+    if all(isinstance(s, Arc) and s.dr == 0.0 and s.h == 0.0 for s in segs):  # v^2 / R <= |a|
+        speed = min(speed, math.sqrt(accel * min(s.r0 for s in segs)))
+    return rest_to_rest_bound(length, speed, accel) + chain.dwell_after
+
+
 class ExactStretches:
     """Exact mode's plans of the stretches that end at ``ends`` (source line of the last motion,
     the point of rest), solved chain by chain on demand."""
@@ -62,29 +84,36 @@ class ExactStretches:
     def __init__(self, program: Program, config: MachineConfig, ends: list[tuple[int, np.ndarray]]):
         self.program, self.spans = program, config.planner.exact_spans
         self.limits = config.limits.arrays()
-        speed, accel = float(np.linalg.norm(self.limits[0])), float(np.linalg.norm(self.limits[1]))
         self.groups = _groups(smooth_chains(program), ends)
-        self.bounds = [[rest_to_rest_bound(SmoothPath(c, Ease(0.5)).length,
-                                           min(speed, max(s.seg.feed for s in c.subs)), accel) + c.dwell_after
-                        for c in group] for group in self.groups]
-        self.planned: list[list[list]] = [[] for _ in self.groups]  # per stretch, per chain solved
+        self.bounds = [[chain_bound(c, *self.limits) for c in group] for group in self.groups]
+        self.planned: list[dict[int, list]] = [{} for _ in self.groups]  # per stretch: chain -> its pieces
         self.fallbacks: list[list] = [[] for _ in self.groups]  # exact mode's, per stretch
         self.stats = ExactStats()
         self.solved: dict = {}  # exact mode's cache of equal problems
 
     def faster_than(self, i: int, time: float) -> list | None:
-        """Exact mode's pieces of stretch i if they take less than ``time``, else None."""
+        """Exact mode's pieces of stretch i if they take less than ``time``, else None. The
+        chains with the largest bounds are solved first: their excess over the bound is the
+        largest, so a stretch exact mode loses is given up after the fewest solves."""
         group, bounds, planned = self.groups[i], self.bounds[i], self.planned[i]
-        if not group:
+        order = sorted(range(len(group)), key=lambda c: -bounds[c])
+        left = sum(bounds[c] for c in order if c not in planned)
+        total = sum(p.duration for c in planned for p in planned[c])
+        if not group or total + left >= time:
             return None
-        total = sum(p.duration for chain in planned for p in chain)
-        if total + sum(bounds[len(planned):]) >= time:
-            return None
-        for c in group[len(planned):]:
+        for c in order:
+            if c in planned:
+                continue
             before = len(self.stats.fallbacks)
-            planned.append(plan_chain(c, self.limits, "hull", self.spans, self.stats, self.program.file, self.solved))
-            self.fallbacks[i].extend(self.stats.fallbacks[before:])
-            total += sum(p.duration for p in planned[-1])
-            if total + sum(bounds[len(planned):]) >= time:
+            try:
+                planned[c] = plan_chain(group[c], self.limits, "hull", self.spans, self.stats, self.program.file,
+                                        self.solved)
+            except (GcodetrajError, ValueError):  # no exact plan here (unbounded derivatives): coupled stays
+                self.groups[i] = []
                 return None
-        return [p for chain in planned for p in chain]
+            self.fallbacks[i].extend(self.stats.fallbacks[before:])
+            total += sum(p.duration for p in planned[c])
+            left -= bounds[c]
+            if total + left >= time:
+                return None
+        return [p for c in range(len(group)) for p in planned[c]]
