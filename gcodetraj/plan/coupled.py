@@ -377,9 +377,8 @@ def plan_coupled(program: Program, config: MachineConfig,
         for lam in LADDER if chosen is None else ():
             chosen = attempt((1 - lam) * t_ref + lam * t_safe)
             if chosen is not None:
-                if len(win) == 1:
-                    if not tail:  # a move between stops: its own duration is all there is
-                        chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
+                if len(win) == 1:  # a move between stops: its own duration is all there is
+                    chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
                 # a capped window's speed is bound by its own stopping distance: nothing to gain
                 elif not hz.capped(k, end):
                     chosen = tighten(chosen, attempt)
