@@ -25,6 +25,7 @@ from gcodetraj.limits import Limits
 from gcodetraj.plan import reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import Piece, build_pieces
+from gcodetraj.plan.stretches import ExactStretches
 from gcodetraj.plan.window import (
     Geometry,
     PlannedPiece,
@@ -49,18 +50,28 @@ MIN_CONTROL = 7
 # A piece planned alone (stop to stop): bisection steps on its duration, and its most control
 # points (12 spans cannot shape a long acceleration-limited move: 24 % slow on a 300 mm line).
 ALONE_STEPS, ALONE_CONTROL = 10, 40
+# Chord length (mm) per two control points: v a / j of the thesis machine (80 mm/s, 500 mm/s^2,
+# 10000 mm/s^3), fixed so that the LP a window solves never loses freedom as a limit rises.
+POINT_SPACING = 4.0
 # Feed rows are most of a window LP's rows. Where even the shortest duration a window may try
 # keeps a piece's mean speed below this share of F, its LP leaves them out; the exact check then
 # holds the feed, and only a solution that fails it is solved again with the feed rows.
 FEED_IDLE = 0.5
+# A stretch between rests is taken from exact mode without planning it coupled where exact mode
+# needs at most this share of the reference's time: on the samples at 0.2 mm the coupled plan
+# beat its reference by at most 11 %. (Any other stretch exact mode runs faster is still taken
+# after planning it, see stretches.py.)
+EXACT_FIRST = 0.85
 
 
 @dataclass
 class CoupledStats(PlanStats):
-    """PlanStats plus the rolling horizon's windows and its HiGHS LP solves."""
+    """PlanStats plus the rolling horizon's windows and its HiGHS LP solves, and the IPOPT solves
+    of the stretches also planned the exact way (stretches.py)."""
 
     windows: int = 0
     lp_solves: int = 0
+    nlp_solves: int = 0
 
 
 def feed_can_bind(p: Piece, lim: Limits) -> bool:
@@ -171,12 +182,14 @@ class _Horizon:
         self.max_window = config.planner.max_window
         self.lim = config.limits.to_limits()
         self.caps = [path_caps(p, self.lim) for p in pieces]
-        # Control points grow with the length over which the jerk can reshape the motion.
-        self.scale = float(np.min(self.lim.vmax) * np.min(self.lim.amax) / np.min(self.lim.jmax))
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
 
     def points(self, p: Piece, most: int) -> int:
-        return int(np.clip(MIN_CONTROL + round(2 * p.length / self.scale), MIN_CONTROL, most))
+        """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
+        with the limits: a count taken from v a / j (the distance of one jerk ramp) fell as a
+        limit rose, and fewer points ran slower (a 10 mm square at F600: 4.42 s at v 80, a 500,
+        j 10000, 5.86 s at ten times those; a 1.1 mm line at F300: +38 % with 10x the a)."""
+        return int(np.clip(MIN_CONTROL + round(2 * p.length / POINT_SPACING), MIN_CONTROL, most))
 
     def window_end(self, k: int, at_least: int) -> int:
         """Index after the window's last piece: covers the stopping distance, ends at a stop."""
@@ -271,7 +284,9 @@ def plan_coupled(program: Program, config: MachineConfig,
                  progress: Progress | None = None) -> PlanResult:
     """Plan the whole program; every committed piece has passed the exact hull check.
 
-    ``progress(done_pieces, total_pieces)``, if given, is called once per window."""
+    ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
+    from rest to rest that exact mode runs faster is taken from exact mode (stretches.py)."""
+
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
     stats = CoupledStats(pieces=len(pieces))
@@ -279,17 +294,35 @@ def plan_coupled(program: Program, config: MachineConfig,
     state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
     if pieces:
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    out: list[TrajectoryPiece] = leading_dwells(program, state.p)
+    leading = leading_dwells(program, state.p)
+    out: list[TrajectoryPiece] = list(leading)
     tail: list[PlannedPiece] = []
     tighten = _Tightener()
+    ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
+    exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
+    taken = {}  # first piece -> (stretch, its last piece, exact mode's pieces), not planned coupled
+    for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
+        ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
+        plan = exact.faster_than(n, EXACT_FIRST * ref)
+        if plan is not None:
+            taken[s] = (n, e, plan)
+    stretches: list[tuple[int, int]] = []  # out[first:end] of each stretch
     k = 0
     while k < len(pieces):
+        if k in taken:
+            _, e, plan = taken[k]
+            stretches.append((len(out), len(out) + len(plan)))
+            out.extend(plan)
+            state, tail, k = State(pieces[e].b.copy(), np.zeros(3), np.zeros(3)), [], e + 1
+            if progress is not None:
+                progress(k, len(pieces))
+            continue
         end = hz.window_end(k, len(tail))
         ks = range(k, end)
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
         if end - k == 1 and not tail:  # a move from stop to stop: room for a full S-curve profile
-            ns = (max(ns[0], hz.points(win[0], ALONE_CONTROL)),)
+            ns = (ALONE_CONTROL,)
         safe = tail + [rest_to_rest(p, m, hz.lim) for p, m in zip(win[len(tail):], ns[len(tail):])]
         t_safe = np.array([s.duration for s in safe])
         t_ref = np.minimum(hz.reference_durations(win, ks, float(np.linalg.norm(state.v))), t_safe)
@@ -321,12 +354,13 @@ def plan_coupled(program: Program, config: MachineConfig,
             sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
-        for lam in LADDER:
+        if len(win) == 1 and tail:  # the committed tail alone: its duration is fixed, nothing to solve
+            chosen = safe
+        for lam in LADDER if chosen is None else ():
             chosen = attempt((1 - lam) * t_ref + lam * t_safe)
             if chosen is not None:
-                if len(win) == 1:
-                    if not tail:  # a move between stops: its own duration is all there is
-                        chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
+                if len(win) == 1:  # a move between stops: its own duration is all there is
+                    chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
                 # a capped window's speed is bound by its own stopping distance: nothing to gain
                 elif not hz.capped(k, end):
                     chosen = tighten(chosen, attempt)
@@ -348,9 +382,21 @@ def plan_coupled(program: Program, config: MachineConfig,
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
             if win[0].dwell_after > 0:
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
+            stretches.append((stretches[-1][1] if stretches else len(leading), len(out)))
         tail = list(chosen[1:])
         k += 1
         if progress is not None:
             progress(k, len(pieces))
+    played, done = [], 0
+    ahead = {n for n, _, _ in taken.values()}
+    for n, (first, end) in enumerate(stretches):
+        plan = None if n in ahead else exact.faster_than(n, sum(p.duration for p in out[first:end]))
+        if plan is not None:
+            played += out[done:first] + plan
+            done = end
+        if n in ahead or plan is not None:
+            stats.fallbacks.extend(exact.fallbacks[n])
+    out = played + out[done:]
+    stats.nlp_solves += exact.stats.nlp_solves
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)
