@@ -11,8 +11,8 @@ from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
 from gcodetraj.geometry.line import Line
 from gcodetraj.plan import coupled
 from gcodetraj.plan.coupled import _exact_ok, plan_coupled, rest_to_rest
-from gcodetraj.plan.pieces import Piece, build_pieces
-from gcodetraj.plan.window import PlannedPiece, operators
+from gcodetraj.plan.pieces import TubeChord, build_pieces
+from gcodetraj.plan.window import ChordSpline, operators
 
 V, A, J = 80.0, 500.0, 10000.0
 
@@ -120,12 +120,12 @@ def test_tightening_shortens_and_keeps_limits(monkeypatch):
 
 
 def test_tightener_keeps_only_what_the_lp_accepted():
-    base = [PlannedPiece(np.zeros((6, 3)), 1.0), PlannedPiece(np.zeros((6, 3)), 2.0)]
+    base = [ChordSpline(np.zeros((6, 3)), 1.0), ChordSpline(np.zeros((6, 3)), 2.0)]
     asked = []
 
     def attempt(t):  # feasible while piece 1 keeps at least 1.5 s
         asked.append(t.copy())
-        return [PlannedPiece(np.zeros((6, 3)), float(x)) for x in t] if t[1] >= 1.5 else None
+        return [ChordSpline(np.zeros((6, 3)), float(x)) for x in t] if t[1] >= 1.5 else None
 
     tighten = coupled._Tightener()
     out = tighten(base, attempt)
@@ -139,21 +139,21 @@ def test_tightener_keeps_only_what_the_lp_accepted():
 
 def test_exact_check_rejects_violations():
     lim = MachineConfig().limits.to_limits()
-    piece = Piece(np.zeros(3), np.array([10.0, 0, 0]), 0.1, np.inf, False, [(0.0, 1)])
+    piece = TubeChord(np.zeros(3), np.array([10.0, 0, 0]), 0.1, np.inf, False, [(0.0, 1)])
     n = 8
     good = rest_to_rest(piece, n, lim)
     assert _exact_ok(good, piece, lim)
-    fast = PlannedPiece(good.ctrl, good.duration * 0.99)  # every limit scales with T^-r
+    fast = ChordSpline(good.ctrl, good.duration * 0.99)  # every limit scales with T^-r
     assert not _exact_ok(fast, piece, lim)
-    shifted = PlannedPiece(good.ctrl + np.array([0, 0.11, 0]), good.duration)
+    shifted = ChordSpline(good.ctrl + np.array([0, 0.11, 0]), good.duration)
     assert not _exact_ok(shifted, piece, lim)
-    fed = Piece(piece.a, piece.b, 0.1, 10.0, False, [(0.0, 1)])
+    fed = TubeChord(piece.a, piece.b, 0.1, 10.0, False, [(0.0, 1)])
     assert not _exact_ok(good, fed, lim)
 
 
 def test_rest_to_rest_is_tight():
     lim = MachineConfig().limits.to_limits()
-    piece = Piece(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
+    piece = TubeChord(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
     rr = rest_to_rest(piece, 8, lim)
     d1, d2, d3 = operators(8)
     ratios = [np.abs(d1 @ rr.ctrl).max() / (V * rr.duration),
@@ -196,13 +196,13 @@ def test_arc_chord_region_lies_within_tolerance(radius, tol):
                    for off in (p.bulge * p.bulge_room, -p.bulge * p.radius)]
         assert arc.distance(np.array(corners)).max() <= tol * (1 + 1e-9)
         mid = 0.5 * (p.a + p.b)
-        inside = PlannedPiece(np.array([p.a, p.a, p.a, mid + 0.99 * p.bulge_room * p.bulge, p.b, p.b, p.b]), 1.0)
-        outside = PlannedPiece(np.array([p.a, p.a, p.a, mid + 1.01 * p.bulge_room * p.bulge, p.b, p.b, p.b]), 1.0)
+        inside = ChordSpline(np.array([p.a, p.a, p.a, mid + 0.99 * p.bulge_room * p.bulge, p.b, p.b, p.b]), 1.0)
+        outside = ChordSpline(np.array([p.a, p.a, p.a, mid + 1.01 * p.bulge_room * p.bulge, p.b, p.b, p.b]), 1.0)
         rel = outside.ctrl - p.a
         toward = (rel - np.outer(rel @ d, d)) @ p.bulge
         assert toward.max() > p.bulge_room
-        assert not _exact_ok(PlannedPiece(outside.ctrl, 1e3), p, lim)
-        assert _exact_ok(PlannedPiece(inside.ctrl, 1e3), p, lim)
+        assert not _exact_ok(ChordSpline(outside.ctrl, 1e3), p, lim)
+        assert _exact_ok(ChordSpline(inside.ctrl, 1e3), p, lim)
 
 
 def _line_marks_by_basis(pp, p):
@@ -238,8 +238,8 @@ def test_line_marks_match_basis_bisection(n):
         lam = np.sort(rng.uniform(-0.02, 1.02, n))  # along the chord, a little beyond its ends
         ctrl = a + np.outer(lam * length, d) + rng.normal(scale=0.01, size=(n, 3))
         marks = [(0.0, 1)] + [(float(s), k + 2) for k, s in enumerate(np.sort(rng.uniform(0, length, 30)))]
-        piece = Piece(a, a + length * d, 0.1, np.inf, False, marks)
-        pp = PlannedPiece(ctrl, 1.0)
+        piece = TubeChord(a, a + length * d, 0.1, np.inf, False, marks)
+        pp = ChordSpline(ctrl, 1.0)
         got = coupled._line_marks(pp, piece)
         assert got[0] == (0.0, 1) and [m[1] for m in got] == [m[1] for m in marks]
         assert np.allclose([m[0] for m in got[1:]], _line_marks_by_basis(pp, piece), rtol=0, atol=1e-12)

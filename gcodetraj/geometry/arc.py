@@ -18,7 +18,7 @@ import numpy as np
 
 from gcodetraj.errors import ConfigError
 from gcodetraj.geometry import numeric
-from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+from gcodetraj.geometry.base import CertifiedChord, PathControl, Segment
 from gcodetraj.numerics import ROUNDING
 
 PLANE_AXES = {"G17": (0, 1, 2), "G18": (2, 0, 1), "G19": (1, 2, 0)}
@@ -188,7 +188,7 @@ class Arc(Segment):
         spiral = abs(self.dr) * abs(dt) / abs(self.sweep) if self.sweep else 0.0
         return math.hypot(sagitta, r * x**3 / 6.0) + spiral
 
-    def chord_pieces(self, max_deviation: float) -> list[ChordPiece]:
+    def chord_pieces(self, max_deviation: float) -> list[CertifiedChord]:
         """Equal-angle pieces of at most a quarter turn whose deviation is certified."""
         if max_deviation <= 0.0:
             raise ConfigError(f"chord deviation must be positive, got {max_deviation} mm")
@@ -200,7 +200,7 @@ class Arc(Segment):
         while self.piece_deviation(total / n) > max_deviation:
             n = math.ceil(n * 1.1) + 1
         dev = self.piece_deviation(total / n)
-        return [ChordPiece(i / n, (i + 1) / n, dev) for i in range(n)]
+        return [CertifiedChord(i / n, (i + 1) / n, dev) for i in range(n)]
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         p = np.atleast_2d(np.asarray(points, dtype=float))

@@ -29,7 +29,7 @@ class PathControl:
 
 
 @dataclass(frozen=True)
-class ChordPiece:
+class CertifiedChord:
     """A parameter range whose chord lies within ``deviation`` mm of the curve piece.
 
     The bound is certified (convex hull or closed form), not sampled: every point of the
@@ -85,7 +85,7 @@ class Segment(ABC):
         """n points evenly spaced by arc length, both ends included; shape (n, 3)."""
 
     @abstractmethod
-    def chord_pieces(self, max_deviation: float) -> list[ChordPiece]:
+    def chord_pieces(self, max_deviation: float) -> list[CertifiedChord]:
         """Split [0, 1] so that each piece's chord deviates at most max_deviation (certified)."""
 
     @abstractmethod

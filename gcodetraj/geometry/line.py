@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+from gcodetraj.geometry.base import CertifiedChord, PathControl, Segment
 
 
 class Line(Segment):
@@ -61,8 +61,8 @@ class Line(Segment):
     def via_points(self, n: int) -> np.ndarray:
         return self.at(np.linspace(0.0, 1.0, n))
 
-    def chord_pieces(self, max_deviation: float) -> list[ChordPiece]:
-        return [ChordPiece(0.0, 1.0, 0.0)]
+    def chord_pieces(self, max_deviation: float) -> list[CertifiedChord]:
+        return [CertifiedChord(0.0, 1.0, 0.0)]
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         p = np.atleast_2d(np.asarray(points, dtype=float))

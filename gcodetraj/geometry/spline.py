@@ -12,7 +12,7 @@ import numpy as np
 
 from gcodetraj.errors import ConfigError
 from gcodetraj.geometry import bezier, numeric
-from gcodetraj.geometry.base import ChordPiece, PathControl, Segment
+from gcodetraj.geometry.base import CertifiedChord, PathControl, Segment
 from gcodetraj.numerics import ROUNDING
 from gcodetraj.spline.bspline import bezier_pieces
 
@@ -213,7 +213,7 @@ class Spline(Segment):
         grid, cum = self._length_table()
         return self.at(numeric.params_at_lengths(self, grid, cum, np.linspace(0.0, cum[-1], n)))
 
-    def chord_pieces(self, max_deviation: float) -> list[ChordPiece]:
+    def chord_pieces(self, max_deviation: float) -> list[CertifiedChord]:
         """Halve each Bezier piece until its control polygon is within max_deviation of its
         chord (curve inside the hull, so the chord bound is certified both ways)."""
         if max_deviation <= 0.0:
@@ -226,7 +226,7 @@ class Spline(Segment):
                 a, b, hom, depth = stack.pop()
                 dev = _chord_deviation(_project(hom))
                 if dev <= max_deviation:
-                    out.append(ChordPiece(float(a), float(b), dev))
+                    out.append(CertifiedChord(float(a), float(b), dev))
                     continue
                 if depth >= _MAX_SPLIT_DEPTH:
                     raise ConfigError(f"chord deviation {max_deviation} mm is too small for the "

@@ -24,11 +24,11 @@ from gcodetraj.geometry.base import Program
 from gcodetraj.limits import Limits
 from gcodetraj.plan import reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
-from gcodetraj.plan.pieces import Piece, build_pieces
+from gcodetraj.plan.pieces import TubeChord, build_pieces
 from gcodetraj.plan.stretches import ExactStretches
 from gcodetraj.plan.window import (
+    ChordSpline,
     Geometry,
-    PlannedPiece,
     State,
     operators,
     start_points,
@@ -74,19 +74,19 @@ class CoupledStats(PlanStats):
     nlp_solves: int = 0
 
 
-def feed_can_bind(p: Piece, lim: Limits) -> bool:
+def feed_can_bind(p: TubeChord, lim: Limits) -> bool:
     """Whether F can bind: below the largest speed the per-axis limits allow."""
     return p.feed < float(np.linalg.norm(lim.vmax))
 
 
-def path_caps(p: Piece, lim: Limits) -> tuple[float, float, float]:
+def path_caps(p: TubeChord, lim: Limits) -> tuple[float, float, float]:
     """The path speed, acceleration and jerk the axis limits (and F) allow along the chord."""
     d = p.direction
     v = reference.axis_caps(d, lim.vmax)
     return (min(v, p.feed), reference.axis_caps(d, lim.amax), reference.axis_caps(d, lim.jmax))
 
 
-def rest_to_rest(p: Piece, n: int, lim: Limits) -> PlannedPiece:
+def rest_to_rest(p: TubeChord, n: int, lim: Limits) -> ChordSpline:
     """A move along the chord from rest to rest; its duration meets every limit exactly."""
     lam = np.concatenate([[0.0, 0.0], np.linspace(0.0, 1.0, n - 4), [1.0, 1.0]])
     ctrl = p.a + np.outer(lam, p.b - p.a)
@@ -95,10 +95,10 @@ def rest_to_rest(p: Piece, n: int, lim: Limits) -> PlannedPiece:
             np.max(np.abs(d3 @ ctrl) / lim.jmax) ** (1 / 3)]
     if math.isfinite(p.feed):
         need.append(np.max(np.linalg.norm(d1 @ ctrl, axis=1)) / p.feed)
-    return PlannedPiece(ctrl, float(max(need)) * (1.0 + 1e-9))
+    return ChordSpline(ctrl, float(max(need)) * (1.0 + 1e-9))
 
 
-def _exact_ok(pp: PlannedPiece, p: Piece, lim: Limits) -> bool:
+def _exact_ok(pp: ChordSpline, p: TubeChord, lim: Limits) -> bool:
     """The hull guarantee checked with the true limits, the tube and the feed cap."""
     d1, d2, d3 = operators(len(pp.ctrl))
     T = pp.duration
@@ -123,7 +123,7 @@ def _exact_ok(pp: PlannedPiece, p: Piece, lim: Limits) -> bool:
     return bool(np.all(inside) and np.all(along >= -slack) and np.all(along <= p.length + slack))
 
 
-def _end_state(pp: PlannedPiece) -> State:
+def _end_state(pp: ChordSpline) -> State:
     d1, d2, _ = operators(len(pp.ctrl))
     T = pp.duration
     return State(pp.ctrl[-1].copy(), d1[-1] @ pp.ctrl / T, d2[-1] @ pp.ctrl / (T * T))
@@ -140,7 +140,7 @@ def _span_polynomials(n: int) -> np.ndarray:
     return np.linalg.solve(vander, values.reshape(spans, 4, 4))  # [span, power, basis]
 
 
-def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
+def _line_marks(pp: ChordSpline, p: TubeChord) -> tuple[tuple[float, int], ...]:
     """When the planned curve passes each merged move's start (projected on the chord).
 
     The first crossing is bracketed on a grid, then bisected to 1e-12 in tau, so a row is
@@ -177,14 +177,14 @@ def _line_marks(pp: PlannedPiece, p: Piece) -> tuple[tuple[float, int], ...]:
 
 
 class _Horizon:
-    def __init__(self, pieces: list[Piece], config: MachineConfig):
+    def __init__(self, pieces: list[TubeChord], config: MachineConfig):
         self.pieces = pieces
         self.max_window = config.planner.max_window
         self.lim = config.limits.to_limits()
         self.caps = [path_caps(p, self.lim) for p in pieces]
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
 
-    def points(self, p: Piece, most: int) -> int:
+    def points(self, p: TubeChord, most: int) -> int:
         """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
         with the limits: a count taken from v a / j (the distance of one jerk ramp) fell as a
         limit rose, and fewer points ran slower (a 10 mm square at F600: 4.42 s at v 80, a 500,
@@ -209,7 +209,7 @@ class _Horizon:
         """Whether the window was cut at max_window short of the stopping distance."""
         return end - k >= self.max_window and not self.pieces[end - 1].stop_after and end < len(self.pieces)
 
-    def reference_durations(self, win: list[Piece], ks: range, v_start: float) -> np.ndarray:
+    def reference_durations(self, win: list[TubeChord], ks: range, v_start: float) -> np.ndarray:
         caps = [self.caps[k] for k in ks]
         junction = []
         for i in range(len(win) - 1):
@@ -236,7 +236,7 @@ class _Tightener:
         self.guess = TIGHTEN_START
         self.failed = False
 
-    def __call__(self, sol: list[PlannedPiece], attempt) -> list[PlannedPiece]:
+    def __call__(self, sol: list[ChordSpline], attempt) -> list[ChordSpline]:
         durations = np.array([s.duration for s in sol])
 
         def scaled(s):
@@ -266,7 +266,7 @@ class _Tightener:
         return found
 
 
-def _shortest_alone(sol: list[PlannedPiece], t_low: float, attempt) -> list[PlannedPiece]:
+def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[ChordSpline]:
     """Bisect the duration of a window's only piece between the reference (the jerk-limited
     optimum along the chord, a lower bound) and the feasible one: one tiny LP a step."""
     lo, best = t_low, sol
@@ -296,7 +296,7 @@ def plan_coupled(program: Program, config: MachineConfig,
         state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
     leading = leading_dwells(program, state.p)
     out: list[TrajectoryPiece] = list(leading)
-    tail: list[PlannedPiece] = []
+    tail: list[ChordSpline] = []
     tighten = _Tightener()
     ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
     exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
@@ -371,7 +371,7 @@ def plan_coupled(program: Program, config: MachineConfig,
         head = chosen[0]
         ctrl = head.ctrl.copy()
         ctrl[:3] = start_points(state, head.duration, len(ctrl))
-        head = PlannedPiece(ctrl, head.duration)
+        head = ChordSpline(ctrl, head.duration)
         if not _exact_ok(head, win[0], hz.lim):
             line = win[0].marks[0][1]
             raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",

@@ -3,7 +3,7 @@
 Every piece is planned as one cubic B-spline whose control points stay inside the piece's tube,
 so by the convex hull property the whole planned curve stays inside it. A tube of radius
 ``tol - dev`` around a chord that deviates at most ``dev`` from the programmed curve lies within
-``tol`` of the curve (see ChordPiece in geometry/base.py). Arcs and splines are split into
+``tol`` of the curve (see CertifiedChord in geometry/base.py). Arcs and splines are split into
 chords; runs of short, nearly collinear moves are merged into one chord.
 """
 
@@ -29,7 +29,10 @@ CORNER_ANGLE = 1e-3
 
 
 @dataclass
-class Piece:
+class TubeChord:
+    """A straight chord of the program with the convex tube around it that lies inside the
+    tolerance: what the coupled planner plans as one cubic B-spline (a ChordSpline)."""
+
     a: np.ndarray  # chord start (mm)
     b: np.ndarray  # chord end (mm)
     radius: float  # tube radius around the chord (mm)
@@ -79,7 +82,7 @@ def _planar_circle(seg: Segment) -> bool:
     return seg.kind == "arc" and getattr(seg, "dr", 1.0) == 0.0 and getattr(seg, "h", 1.0) == 0.0
 
 
-def _chords(seg: Segment, tol: float) -> list[Piece]:
+def _chords(seg: Segment, tol: float) -> list[TubeChord]:
     out = []
     share = ARC_CHORD_SHARE if _planar_circle(seg) else CHORD_SHARE
     for cp in seg.chord_pieces(share * tol):
@@ -87,18 +90,18 @@ def _chords(seg: Segment, tol: float) -> list[Piece]:
         if np.linalg.norm(b - a) <= 1e-9:
             continue
         bulge, room = _arc_bulge(seg, a, b, cp.deviation, tol) if _planar_circle(seg) else (None, 0.0)
-        out.append(Piece(a, b, tol - cp.deviation, seg.feed, seg.kind == "rapid", [(0.0, seg.line)],
+        out.append(TubeChord(a, b, tol - cp.deviation, seg.feed, seg.kind == "rapid", [(0.0, seg.line)],
                          straight=seg.kind in ("line", "rapid"), bulge=bulge, bulge_room=room))
     return out
 
 
-def _mergeable(p: Piece, q: Piece, tol_p: float, tol_q: float) -> bool:
+def _mergeable(p: TubeChord, q: TubeChord, tol_p: float, tol_q: float) -> bool:
     return p.rapid == q.rapid and p.feed == q.feed and tol_p == tol_q and not p.stop_after
 
 
-def _merge_runs(pieces: list[Piece], tols: list[float]) -> list[Piece]:
+def _merge_runs(pieces: list[TubeChord], tols: list[float]) -> list[TubeChord]:
     """Greedily merge runs whose vertices all lie close to the run's chord."""
-    out: list[Piece] = []
+    out: list[TubeChord] = []
     i = 0
     while i < len(pieces):
         first = pieces[i]
@@ -140,7 +143,7 @@ def _merge_runs(pieces: list[Piece], tols: list[float]) -> list[Piece]:
                     marks.append((float(along[k - i - 1]), line))
             last = pieces[best]
             out.append(
-                Piece(a, b, tol - own_dev - float(perp.max()), first.feed, first.rapid, marks,
+                TubeChord(a, b, tol - own_dev - float(perp.max()), first.feed, first.rapid, marks,
                       last.stop_after, last.dwell_after, last.stop_line)
             )
         i = best + 1
@@ -156,9 +159,9 @@ def _tangent_jump(prev: Segment, seg: Segment) -> float:
     return math.acos(max(-1.0, min(1.0, float(t0 @ t1) / (n0 * n1))))
 
 
-def build_pieces(program: Program, opts: PlannerOptions) -> list[Piece]:
+def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
     """The program's motion as tube pieces, in order; the last one ends at rest."""
-    pieces: list[Piece] = []
+    pieces: list[TubeChord] = []
     tols: list[float] = []
     prev: Segment | None = None
     for item in program.items:
@@ -191,7 +194,7 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[Piece]:
     return _mark_flat_axes(_merge_runs(pieces, tols))
 
 
-def _mark_flat_axes(pieces: list[Piece]) -> list[Piece]:
+def _mark_flat_axes(pieces: list[TubeChord]) -> list[TubeChord]:
     """A planar stretch stays in its plane: no excursion along an axis nobody nearby moves."""
     still = [np.abs(p.b - p.a) <= 1e-12 for p in pieces]
     for k, p in enumerate(pieces):

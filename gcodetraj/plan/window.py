@@ -22,7 +22,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from gcodetraj.plan.pieces import Piece
+from gcodetraj.plan.pieces import TubeChord
 from gcodetraj.spline.bspline import clamped_knots, derivative_operator
 
 DEGREE = 3
@@ -55,7 +55,9 @@ class State:
 
 
 @dataclass(frozen=True)
-class PlannedPiece:
+class ChordSpline:
+    """The planned motion along one TubeChord: a clamped cubic B-spline in normalised time."""
+
     ctrl: np.ndarray  # (n, 3)
     duration: float
 
@@ -79,7 +81,7 @@ def _feed_facets() -> tuple[np.ndarray, np.ndarray]:
 FACETS, FACET_OFFSETS = _feed_facets()
 
 
-def frames(pieces: list[Piece]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def frames(pieces: list[TubeChord]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(d, m1, m2) per piece: chord direction, in-plane normal towards the turn, binormal."""
     out = []
     for k, p in enumerate(pieces):
@@ -103,7 +105,7 @@ class Geometry:
     """A window's numbers that do not depend on the durations, shared by all of its solves
     (for one list of pieces, one start point and one list of control-point counts)."""
 
-    def __init__(self, pieces: list[Piece]):
+    def __init__(self, pieces: list[TubeChord]):
         self.frames = frames(pieces)
         self.tubes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
@@ -167,7 +169,7 @@ class WindowLP:
         return np.repeat(np.arange(6), len(idx)), np.concatenate([idx[:, ax] for _ in range(2) for ax in range(3)])
 
     # -- numbers -----------------------------------------------------------------------------
-    def solve(self, pieces, durations, start: State, limits, stops, geo: Geometry) -> list[PlannedPiece] | None:
+    def solve(self, pieces, durations, start: State, limits, stops, geo: Geometry) -> list[ChordSpline] | None:
         """Control points for the window, or None if the solver finds no feasible point."""
         vmax, amax, jmax = limits
         w = self.w
@@ -230,7 +232,7 @@ class WindowLP:
         if not self.solver.stats().get("success", False):
             return None
         x = np.asarray(res["x"]).reshape(-1, 3) + origin
-        return [PlannedPiece(x[self.first[k]: self.first[k] + self.ns[k]].copy(), float(T[k])) for k in range(w)]
+        return [ChordSpline(x[self.first[k]: self.first[k] + self.ns[k]].copy(), float(T[k])) for k in range(w)]
 
     def _tube_rows(self, pieces, k: int, origin, frame):
         """Piece k's tube rows: coefficients, lower and upper bounds."""
