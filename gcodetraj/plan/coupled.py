@@ -22,6 +22,7 @@ from gcodetraj.config import MachineConfig
 from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
 from gcodetraj.limits import Limits
+from gcodetraj.numerics import CHECK_SLACK
 from gcodetraj.plan import reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import TubeChord, build_pieces
@@ -40,7 +41,7 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 # Interpolation steps from the optimistic durations (0) towards the safe ones (1).
 LADDER = (0.0, 0.35, 0.7, 0.9)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
-EXACT_SLACK = 1e-9  # relative slack of the exact post-solve check (float rounding only)
+EXACT_SLACK = CHECK_SLACK  # the exact post-solve check: float rounding only
 # After a feasible rung, piece 1's duration is scaled down: first guess, step, floor, LP budget.
 # The reference sits 5-20 % above what the LP allows where corners or short moves slow it.
 TIGHTEN_START, TIGHTEN_STEP, TIGHTEN_FLOOR, TIGHTEN_TRIES = 0.9, 0.05, 0.5, 3
@@ -95,7 +96,7 @@ def rest_to_rest(p: TubeChord, n: int, lim: Limits) -> ChordSpline:
             np.max(np.abs(d3 @ ctrl) / lim.jmax) ** (1 / 3)]
     if math.isfinite(p.feed):
         need.append(np.max(np.linalg.norm(d1 @ ctrl, axis=1)) / p.feed)
-    return ChordSpline(ctrl, float(max(need)) * (1.0 + 1e-9))
+    return ChordSpline(ctrl, float(max(need)) * (1.0 + CHECK_SLACK))
 
 
 def _exact_ok(pp: ChordSpline, p: TubeChord, lim: Limits) -> bool:
@@ -114,7 +115,7 @@ def _exact_ok(pp: ChordSpline, p: TubeChord, lim: Limits) -> bool:
     along = rel @ p.direction
     across = rel - np.outer(along, p.direction)
     lateral = np.linalg.norm(across, axis=1)
-    slack = 1e-9 * max(1.0, p.length)
+    slack = CHECK_SLACK * max(1.0, p.length)
     inside = lateral <= p.radius + slack
     if p.bulge is not None:  # the arc's side of the chord reaches further, within its plane
         toward = across @ p.bulge

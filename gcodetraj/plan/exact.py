@@ -33,6 +33,7 @@ from gcodetraj.errors import ConfigError, GcodetrajError, InfeasibleError, Sourc
 from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Program
 from gcodetraj.geometry.spline import Spline
+from gcodetraj.numerics import CHECK_SLACK
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.exact_nlp import (
     X_MIN,
@@ -68,7 +69,7 @@ SUB_PLAIN = 4  # sub-intervals per span on pieces of lines and arcs only
 CURVE_SPANS = 1.5  # spans of a curved piece per span of a line's rule (see default_spans)
 FEED_SPANS = 16  # least spans of a piece held at its feed (see default_spans)
 SPEED_BINDS = 0.4  # share of sub-intervals where v or F caps alpha first: speed rows (see _Problem)
-SAFETY = 1.0 - 1e-9  # the guarantee keeps this much below the limits
+SAFETY = 1.0 - CHECK_SLACK  # the guarantee keeps this much below the limits
 
 
 def sub_per_span(n: int) -> int:

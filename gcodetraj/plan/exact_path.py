@@ -23,10 +23,11 @@ import numpy as np
 
 from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
 from gcodetraj.geometry.spline import Spline
+from gcodetraj.numerics import ROUNDING
 
 JOIN_TOL = 1e-9  # relative mismatch of s', s'' (after rescaling) still treated as continuous
 MIN_LENGTH = 1e-9  # mm; shorter segments are skipped
-_MARGIN = 1e-12  # relative slack on the closed-form bounds of g
+_MARGIN = ROUNDING  # slack on the closed-form bounds of g
 
 
 @dataclass(frozen=True)

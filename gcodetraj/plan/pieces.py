@@ -17,6 +17,7 @@ import numpy as np
 
 from gcodetraj.config import PlannerOptions
 from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
+from gcodetraj.numerics import ZERO_LENGTH_MM
 
 # Share of the tolerance a chord may use for its own deviation; the rest is the tube.
 CHORD_SHARE = 0.25
@@ -71,7 +72,7 @@ def _arc_bulge(seg: Segment, a, b, dev: float, tol: float):
     out = mid - seg.center
     out = out - (out @ seg.normal) * seg.normal
     norm = np.linalg.norm(out)
-    if norm <= 1e-12 or dev <= 0:
+    if norm <= ZERO_LENGTH_MM or dev <= 0:
         return None, 0.0
     inner = radius - dev
     eta = math.sqrt((radius + tol) ** 2 - radius ** 2 + inner ** 2) - inner
@@ -196,7 +197,7 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
 
 def _mark_flat_axes(pieces: list[TubeChord]) -> list[TubeChord]:
     """A planar stretch stays in its plane: no excursion along an axis nobody nearby moves."""
-    still = [np.abs(p.b - p.a) <= 1e-12 for p in pieces]
+    still = [np.abs(p.b - p.a) <= ZERO_LENGTH_MM for p in pieces]
     for k, p in enumerate(pieces):
         near = still[max(k - 1, 0): k + 2]
         p.flat = tuple(bool(all(s[ax] for s in near)) for ax in range(3))

@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from gcodetraj.numerics import TINY
+
 # The B-spline blend is not a perfect circle; aim below the ideal corner speed.
 CORNER_MARGIN = 0.6
 
@@ -70,7 +72,7 @@ def axis_caps(direction: np.ndarray, limits: np.ndarray) -> float:
     """Largest magnitude along a unit direction that keeps every axis within its limit."""
     comp = np.abs(direction)
     with np.errstate(divide="ignore"):
-        return float(np.min(np.where(comp > 1e-12, limits / np.maximum(comp, 1e-300), np.inf)))
+        return float(np.min(np.where(comp > 1e-12, limits / np.maximum(comp, TINY), np.inf)))
 
 
 def corner_speed(d0, d1, radius: float, len0: float, len1: float, a: float, j: float) -> float:

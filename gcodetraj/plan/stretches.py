@@ -26,6 +26,7 @@ from gcodetraj.config import MachineConfig
 from gcodetraj.errors import GcodetrajError
 from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Program
+from gcodetraj.numerics import CHECK_SLACK
 from gcodetraj.plan import reference
 from gcodetraj.plan.exact import ExactStats, plan_chain
 from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, smooth_chains
@@ -70,7 +71,7 @@ def chain_bound(chain: Chain, v: np.ndarray, a: np.ndarray, j: np.ndarray) -> fl
         d = d / np.linalg.norm(d)
         cap = min(reference.axis_caps(d, v), feed)
         least = reference.rest_to_rest_time(length, cap, reference.axis_caps(d, a), reference.axis_caps(d, j))
-        return least * (1.0 - 1e-9) + chain.dwell_after  # the profile's bisection: rounding only
+        return least * (1.0 - CHECK_SLACK) + chain.dwell_after  # the profile's bisection: rounding only
     speed, accel = min(float(np.linalg.norm(v)), feed), float(np.linalg.norm(a))
     if all(isinstance(s, Arc) and s.dr == 0.0 and s.h == 0.0 for s in segs):  # v^2 / R <= |a|
         speed = min(speed, math.sqrt(accel * min(s.r0 for s in segs)))
