@@ -61,6 +61,7 @@ class CoupledStats(PlanStats):
 
     windows: int = 0
     lp_solves: int = 0
+    runs: int = 0  # stretches between programmed stops, each planned alone
 
 
 def feed_can_bind(p: Piece, lim: Limits) -> bool:
@@ -267,19 +268,64 @@ def _shortest_alone(sol: list[PlannedPiece], t_low: float, attempt) -> list[Plan
     return best
 
 
-def plan_coupled(program: Program, config: MachineConfig,
-                 progress: Progress | None = None) -> PlanResult:
+def plan_coupled(program: Program, config: MachineConfig, progress: Progress | None = None,
+                 map_runs=None) -> PlanResult:
     """Plan the whole program; every committed piece has passed the exact hull check.
 
-    ``progress(done_pieces, total_pieces)``, if given, is called once per window."""
+    The machine is at rest after every programmed stop, so each run of pieces between stops
+    (``stop_runs``) is planned alone by ``plan_run``, from rest to rest, and the runs are put
+    one after the other. ``map_runs(runs, config)``, if given, plans them elsewhere (a process
+    pool, a Dask cluster: plan/split.py) and returns their results in order; the trajectory is
+    the same bytes either way. ``progress(done_pieces, total_pieces)`` is called once per
+    window (once per run with ``map_runs``)."""
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
     stats = CoupledStats(pieces=len(pieces))
+    start = np.asarray(pieces[0].a if pieces else program.start, dtype=float)
+    out: list[TrajectoryPiece] = leading_dwells(program, start.copy())
+    runs = [Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file)
+            for a, b in stop_runs(pieces)]
+    if map_runs is None:
+        results = [plan_run(run, config, progress) for run in runs]
+    else:
+        results = map_runs(runs, config)
+    for planned, run_stats in results:
+        out += planned
+        stats.windows += run_stats.windows
+        stats.lp_solves += run_stats.lp_solves
+        stats.fallbacks += run_stats.fallbacks
+    stats.runs = len(runs)
+    stats.wall_s = time.perf_counter() - t0
+    return PlanResult(Trajectory(out), stats)
+
+
+def stop_runs(pieces: list[Piece]) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of the pieces between programmed stops (each ends at rest)."""
+    ends = [k + 1 for k, p in enumerate(pieces) if p.stop_after]
+    if pieces and (not ends or ends[-1] != len(pieces)):
+        ends.append(len(pieces))
+    return list(zip([0] + ends[:-1], ends))
+
+
+@dataclass(frozen=True)
+class Run:
+    """Pieces from rest at ``start`` to rest; ``first`` is the index of its first piece in the
+    program's ``total`` (for progress), ``file`` the program (for messages)."""
+
+    pieces: list
+    start: np.ndarray
+    first: int
+    total: int
+    file: str
+
+
+def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
+    """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats)."""
+    pieces = run.pieces
+    stats = CoupledStats(pieces=len(pieces))
     hz = _Horizon(pieces, config)
-    state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
-    if pieces:
-        state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    out: list[TrajectoryPiece] = leading_dwells(program, state.p)
+    state = State(np.array(run.start, dtype=float), np.zeros(3), np.zeros(3))
+    out: list[TrajectoryPiece] = []
     tail: list[PlannedPiece] = []
     tighten = _Tightener()
     k = 0
@@ -341,7 +387,7 @@ def plan_coupled(program: Program, config: MachineConfig,
         if not _exact_ok(head, win[0], hz.lim):
             line = win[0].marks[0][1]
             raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
-                                  SourceSpot(program.file, line))
+                                  SourceSpot(run.file, line))
         out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0])))
         state = _end_state(head)
         if win[0].stop_after:
@@ -351,6 +397,5 @@ def plan_coupled(program: Program, config: MachineConfig,
         tail = list(chosen[1:])
         k += 1
         if progress is not None:
-            progress(k, len(pieces))
-    stats.wall_s = time.perf_counter() - t0
-    return PlanResult(Trajectory(out), stats)
+            progress(run.first + k, run.total)
+    return out, stats
