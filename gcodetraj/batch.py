@@ -128,6 +128,8 @@ def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None, workers: int
         return Outcome(job.program, True, motion, time.perf_counter() - t0, message)
     except GcodetrajError as e:
         message = str(e).replace(job.source, job.program)
+    except BrokenPipeError:  # -o - | head: the reader went away, a normal end (cli/common.py)
+        raise
     except Exception as e:  # a bug of ours: one program fails, the batch goes on
         if os.environ.get("GCODETRAJ_DEBUG"):
             raise

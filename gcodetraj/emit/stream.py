@@ -22,11 +22,11 @@ SIZE_SAMPLE = 2000  # rows formatted to estimate a text table's bytes per row
 FREE_MARGIN = 1.05  # the estimate of a text table is within a few per cent
 
 
-def stream_table(traj, period: float, check=None, write=None, chunk_rows: int = CHUNK_ROWS) -> np.ndarray:
-    """Feed every chunk of rows to ``check.feed`` and ``write``; returns the peaks of |v|,
-    |a|, |j| per axis, (3, 3)."""
+def stream_table(traj, period: float, check=None, write=None, chunk_rows: int | None = None) -> np.ndarray:
+    """Feed every chunk of rows (CHUNK_ROWS unless given) to ``check.feed`` and ``write``;
+    returns the peaks of |v|, |a|, |j| per axis, (3, 3)."""
     peaks = np.zeros((3, 3))
-    for chunk in sample_chunks(traj, period, chunk_rows):
+    for chunk in sample_chunks(traj, period, chunk_rows or CHUNK_ROWS):
         if check is not None:
             check.feed(*chunk)
         if write is not None:
