@@ -61,6 +61,8 @@ NEIGHBOURS = 2  # segments on each side of a row's own that a blend may sit near
 PAIR_CHUNK = 1 << 21  # (via, polyline edge) pairs evaluated at once
 CARRY = 3  # rows kept from one chunk to the next: a third difference spans four rows
 MARGIN = 3  # polyline rows kept before the earliest one an open segment may search
+BLOCK = 1 << 16  # rows checked at a time
+SURE = 1 - 1e-9  # ratios below this pass whatever the slack (a check's slack is never negative)
 
 
 @dataclass(frozen=True)
@@ -116,19 +118,25 @@ class _Worst:
 
     def add(self, ratio, ok, rows, t, line) -> None:
         """``ratio``/``ok`` per item (x axes allowed), ``rows`` the table row of each item and
-        ``t``, ``line`` the values of those rows."""
-        ok = np.asarray(ok, dtype=bool)
-        if ok.size == 0:
+        ``t``, ``line`` the values of those rows. ``ok`` may be a function computing it, for
+        checks whose items pass wherever ratio <= 1 (their slack is >= 0): it is called only
+        when a ratio comes near 1."""
+        ratio = np.asarray(ratio, dtype=float)
+        n = len(ratio)
+        if n == 0:
             return
-        n = len(ok)
-        ratio = np.asarray(ratio, dtype=float).reshape(n, -1).max(axis=1)
-        ratio[np.isnan(ratio)] = np.inf  # 0/0 at a repeated time: as bad as it gets
-        ok = ok.reshape(n, -1).all(axis=1)
+        if callable(ok):  # where every ratio is clearly below 1, every item passes
+            ok = np.ones(n, dtype=bool) if ratio.max() < SURE else ok()
+        ok = np.asarray(ok, dtype=bool)
+        ratio = ratio.reshape(n, -1)
+        ratio = ratio.max(axis=1) if ratio.shape[1] > 1 else ratio[:, 0]
+        if np.isnan(ratio.max()):
+            ratio = np.where(np.isnan(ratio), np.inf, ratio)  # 0/0 at a repeated time: as bad as it gets
         i = int(np.argmax(ratio))
         if self.top is None or ratio[i] > self.top[0]:
             self.top = (float(ratio[i]), _where(int(rows[i]), float(t[i]), int(line[i])))
         if not ok.all():
-            bad = np.flatnonzero(~ok)
+            bad = np.flatnonzero(~ok.reshape(n, -1).all(axis=1))
             i = int(bad[np.argmax(ratio[bad])])
             if self.bad is None or ratio[i] > self.bad[0]:
                 self.bad = (float(ratio[i]), _where(int(rows[i]), float(t[i]), int(line[i])))
@@ -168,6 +176,13 @@ class DenseCheck:
         if not np.all(np.isfinite(self.seg_tol) & (self.seg_tol > 0)):
             raise ValueError("every segment needs a finite tolerance > 0")
         self.seg_feed = np.array([float(s.feed) for s in self.segs])
+        # straight segments measured in one vectorised pass: start, direction, 1 / |direction|^2
+        self.straight = np.array([s.kind in ("line", "rapid") for s in self.segs], dtype=bool)
+        self.line_a = np.array([s.start if k else np.zeros(3) for s, k in zip(self.segs, self.straight)]).reshape(-1, 3)
+        self.line_d = np.array([s.end - s.start if k else np.zeros(3)
+                                for s, k in zip(self.segs, self.straight)]).reshape(-1, 3)
+        dd = np.einsum("ij,ij->i", self.line_d, self.line_d)
+        self.line_inv = np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 0)
         self.start = np.asarray(program.start, dtype=float)
         self.end = np.asarray(self.segs[-1].end if self.segs else self.start, dtype=float)
         if self.segs:
@@ -203,11 +218,15 @@ class DenseCheck:
         cols = [np.asarray(t, float), np.asarray(p, float), np.asarray(v, float), np.asarray(a, float),
                 np.asarray(j, float), np.asarray(line, np.int64)]
         m = len(cols[0])
+        if m > BLOCK:  # blocks whose arrays stay in the cache: several times faster than one big pass
+            for lo in range(0, m, BLOCK):
+                self.feed(*(c[lo:lo + BLOCK] for c in cols))
+            return
         if m == 0 or self.broken is not None:
             self.n += m
             return
-        finite = np.all(np.isfinite(np.column_stack(cols[:5])), axis=1)
-        if not finite.all():
+        if not all(np.isfinite(c).all() for c in cols[:5]):
+            finite = np.all(np.isfinite(np.column_stack(cols[:5])), axis=1)
             i = int(np.flatnonzero(~finite)[0])
             self.broken = Check("finite", False, 1.0, _where(self.n + i, float(cols[0][i]), int(cols[5][i])))
             self.n += m
@@ -256,17 +275,31 @@ class DenseCheck:
         A blend at a G0 -> G1 corner may sit in the rapid's wider band while nearer the feed move,
         so every candidate is judged with its own tolerance and the best ratio counts.
         """
+        fresh = np.ones(len(line), dtype=bool)  # a run repeating position and line (a dwell) is measured once
+        fresh[1:] = np.any(p[1:] != p[:-1], axis=1) | (line[1:] != line[:-1])
+        first = np.flatnonzero(fresh)
+        p, line, rows, t = p[first], line[first], rows[first], t[first]
         w0, w1 = _windows(self.seg_line, line)
         counts = w1 - w0 + 1
         item = np.repeat(np.arange(len(line)), counts)
         segs = w0[item] + np.arange(len(item)) - np.repeat(np.cumsum(counts) - counts, counts)
-        order = np.argsort(segs, kind="stable")
-        bounds = np.searchsorted(segs[order], np.arange(len(self.segs) + 1))
         dist = np.empty(len(item))
-        for s in np.flatnonzero(np.diff(bounds)):
-            sel = order[bounds[s]:bounds[s + 1]]
-            dist[sel] = self.segs[s].distance(p[item[sel]])
-        starts = np.flatnonzero(np.r_[True, item[1:] != item[:-1]])
+        straight = self.straight[segs]
+        k = np.flatnonzero(straight)  # lines and rapids, all at once
+        s, q = segs[k], p[item[k]]
+        w = q - self.line_a[s]
+        d = self.line_d[s]
+        along = np.clip(np.einsum("ij,ij->i", w, d) * self.line_inv[s], 0.0, 1.0)
+        w -= along[:, None] * d
+        dist[k] = np.sqrt(np.einsum("ij,ij->i", w, w))
+        k = np.flatnonzero(~straight)  # arcs and splines, segment by segment
+        if len(k):
+            order = k[np.argsort(segs[k], kind="stable")]
+            bounds = np.searchsorted(segs[order], np.arange(len(self.segs) + 1))
+            for g in np.flatnonzero(np.diff(bounds)):
+                sel = order[bounds[g]:bounds[g + 1]]
+                dist[sel] = self.segs[g].distance(p[item[sel]])
+        starts = np.cumsum(counts) - counts
         ratio = np.minimum.reduceat(dist / self.seg_tol[segs], starts)
         excess = np.minimum.reduceat(dist - self.seg_tol[segs], starts)
         self.max_error = max(self.max_error, float(np.minimum.reduceat(dist, starts).max()))
@@ -290,14 +323,19 @@ class DenseCheck:
                 err[0] = max(err[0], abs(tt[0]))
             slack = 4 * EPS * np.maximum(np.abs(tt[:-1]), np.abs(tt[1:]))
             self.w["period"].add(err / self.h, err <= slack, g0 + np.arange(lo, hi), t[lo:hi], line[lo:hi])
-        # limits from positions: k-th divided differences over k + 1 rows
+        # limits from positions: k! p[t_i .. t_i+k] over the window, each order from the one below
+        f, err = p, None
         for k, name, lim in ((1, "velocity", self.vmax), (2, "acceleration", self.amax), (3, "jerk", self.jmax)):
+            if size <= k:
+                break
+            gap = (t[k:] - t[:-k])[:, None]
+            f = k * (f[1:] - f[:-1]) / gap
+            err = 2 * self.e_p / gap[:, 0] if err is None else k * (err[1:] + err[:-1]) / gap[:, 0]
             lo, hi = self._span(name, g0, size, k + 1)
-            if hi <= lo:
-                continue
-            diff, err = _divided(t[lo:hi + k], p[lo:hi + k], np.full((hi + k - lo, 1), self.e_p), k)
-            self.w[f"{name}-from-positions"].add(np.abs(diff) / lim, np.abs(diff) <= lim + err[:, None],
-                                                 g0 + np.arange(lo, hi), t[lo:hi], line[lo:hi])
+            if hi > lo:
+                size_k = np.abs(f[lo:hi])
+                self.w[f"{name}-from-positions"].add(size_k / lim, lambda: size_k <= lim + err[lo:hi, None],
+                                                     g0 + np.arange(lo, hi), t[lo:hi], line[lo:hi])
         # consistency of v and a with their neighbours (item i: rows i-1, i, i+1, reported at i)
         lo, hi = self._span("va-consistency", g0, size, 3)
         if hi > lo:
@@ -307,26 +345,27 @@ class DenseCheck:
             span = h1 + h2
             rows, rt, rl = g0 + np.arange(lo + 1, hi + 1), t[lo + 1:hi + 1], line[lo + 1:hi + 1]
             v_err = np.abs((pp[2:] - pp[:-2]) / span - vv[1:-1])
-            v_bound = np.minimum(self.amax * (h1**2 + h2**2) / (2 * span),
-                                 self.amax * np.abs(h2**2 - h1**2) / (2 * span)
-                                 + self.jmax * (h1**3 + h2**3) / (6 * span))
-            v_bound = v_bound + 2 * self.e_p / span + self.q(1)
+            v_bound = np.minimum(self.amax * ((h1**2 + h2**2) / (2 * span)),
+                                 self.amax * (np.abs(h2**2 - h1**2) / (2 * span))
+                                 + self.jmax * ((h1**3 + h2**3) / (6 * span)))
+            v_bound += 2 * self.e_p / span + self.q(1)
             a_err = np.abs((vv[2:] - vv[:-2]) / span - aa[1:-1])
-            a_bound = self.jmax * (h1**2 + h2**2) / (2 * span) + 2 * self.q(1) / span + self.q(2)
-            self.w["v-consistency"].add(v_err / v_bound, v_err <= v_bound, rows, rt, rl)
-            self.w["a-consistency"].add(a_err / a_bound, a_err <= a_bound, rows, rt, rl)
+            a_bound = self.jmax * ((h1**2 + h2**2) / (2 * span)) + (2 * self.q(1) / span + self.q(2))
+            self.w["v-consistency"].add(v_err / v_bound, lambda: v_err <= v_bound, rows, rt, rl)
+            self.w["a-consistency"].add(a_err / a_bound, lambda: a_err <= a_bound, rows, rt, rl)
         lo, hi = self._span("j-consistency", g0, size, 2)
         if hi > lo:
             s = slice(lo, hi + 1)
             dt = np.diff(t[s])[:, None]
-            step = np.abs(np.diff(a[s], axis=0))
+            da = np.diff(a[s], axis=0)
+            step = np.abs(da)
             j_bound = self.jmax * dt + 2 * self.q(2)
             jj = j[s]
-            low, high = np.minimum(jj[:-1], jj[1:]), np.maximum(jj[:-1], jj[1:])
-            mean_j = np.diff(a[s], axis=0) / dt
-            outside = np.maximum(low - mean_j, mean_j - high).clip(min=0) / self.jmax
-            self.j_outside = max(self.j_outside, float(outside.max(initial=0.0)))
-            self.w["j-consistency"].add(step / j_bound, step <= j_bound, g0 + np.arange(lo, hi), t[lo:hi], line[lo:hi])
+            mean_j = da / dt
+            outside = np.maximum(np.minimum(jj[:-1], jj[1:]) - mean_j, mean_j - np.maximum(jj[:-1], jj[1:]))
+            self.j_outside = max(self.j_outside, float((outside / self.jmax).max(initial=0.0)))
+            self.w["j-consistency"].add(step / j_bound, lambda: step <= j_bound, g0 + np.arange(lo, hi), t[lo:hi],
+                                        line[lo:hi])
 
     def _step(self, tt, row, line, last: bool) -> None:
         """The period check of the step held back from the previous window."""
@@ -379,15 +418,6 @@ def _windows(seg_line: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.nda
     hi = np.searchsorted(seg_line, line, side="right") - 1  # last segment at or before it
     last = len(seg_line) - 1
     return (np.clip(np.minimum(lo, hi) - NEIGHBOURS, 0, last), np.clip(np.maximum(lo, hi) + NEIGHBOURS, 0, last))
-
-
-def _divided(t: np.ndarray, f: np.ndarray, err: np.ndarray, k: int):
-    """k! f[t_i .. t_i+k] for every i, and a bound on its rounding error given err on f."""
-    for m in range(1, k + 1):
-        gap = (t[m:] - t[:-m])[:, None]
-        f = m * (f[1:] - f[:-1]) / gap
-        err = m * (err[1:] + err[:-1]) / gap
-    return f, err[:, 0]
 
 
 class _Coverage:

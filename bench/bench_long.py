@@ -1,0 +1,127 @@
+"""Long programs: peak memory and wall time of whole compiles, and --jobs on one program.
+
+    python bench/bench_long.py               # all cases below
+    python bench/bench_long.py day jobs      # some of them: tiger, day, jobs, check
+
+- tiger: the corpus's tiger.nc (17,900 s of motion) end to end with -o tiger.npz;
+- day: a generated 20-hour program (cuts with hour-long dwells between them) to npz;
+- jobs: corpus parts joined by M6 tool changes, --jobs 1 against --jobs 2 (ratio, and the
+  two tables compared byte for byte);
+- check: the dense check alone (DenseCheck.feed) on the day program's table, rows/s.
+
+Each compile runs as its own child process; its peak resident memory is the child's
+ru_maxrss (os.wait4), its wall time the parent's clock.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+CORPUS = Path(os.environ.get("GCODETRAJ_CORPUS", REPO.parent / "shared" / "corpus"))
+TIGER = CORPUS / "cam" / "CauldronDevelopmentLLC__CAMotics" / "examples" / "tiger" / "tiger.nc"
+PARTS = [CORPUS / "linuxcnc" / "nc_files" / "arcspiral.ngc", REPO / "samples" / "pocket.ngc",
+         REPO / "samples" / "tut.ngc", REPO / "samples" / "star.ngc"]
+
+
+def compile_child(*args) -> tuple[float, float, int]:
+    """(wall s, peak RSS MB, exit code) of ``gcodetraj compile ARGS`` in a child process."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "gcodetraj", "compile", *map(str, args), "-q"], env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return time.perf_counter() - t0, usage.ru_maxrss / 1024, proc.returncode
+
+
+def day_program(folder: Path, hours: float = 20.0) -> Path:
+    """Pocket-like cuts with dwells between them, ``hours`` of motion in all."""
+    cut = (REPO / "samples" / "pocket.ngc").read_text().splitlines()
+    body = [line for line in cut if line.strip() and not line.strip().upper().startswith(("M2", "M30", "%"))]
+    lines, cuts = [], 20
+    dwell = hours * 3600 / cuts
+    for _ in range(cuts):
+        lines += body + [f"G4 P{dwell:.0f}"]
+    path = folder / "day.ngc"
+    path.write_text("\n".join(lines + ["M2"]) + "\n")
+    return path
+
+
+def changes_program(folder: Path, repeats: int = 6) -> Path:
+    """Corpus parts one after the other, a tool change (M6) between them."""
+    lines = []
+    for k in range(repeats):
+        for n, part in enumerate(PARTS):
+            if not part.exists():
+                continue
+            body = [line for line in part.read_text().splitlines()
+                    if line.strip() and not line.strip().upper().startswith(("M2", "M30", "%"))]
+            lines += body + [f"T{n + 1} M6", "G0 X0 Y0 Z5"]
+    path = folder / "changes.ngc"
+    path.write_text("\n".join(lines + ["M2"]) + "\n")
+    return path
+
+
+def case_tiger(folder: Path) -> None:
+    if not TIGER.exists():
+        print(f"tiger: {TIGER} not found (set GCODETRAJ_CORPUS)")
+        return
+    out = folder / "tiger.npz"
+    wall, rss, rc = compile_child(TIGER, "-o", out)
+    size = out.stat().st_size / 1e9 if out.exists() else 0
+    print(f"tiger.nc -> npz: wall {wall:.0f} s, peak RSS {rss:.0f} MB (limit 1536), rc {rc}, {size:.2f} GB")
+
+
+def case_day(folder: Path) -> None:
+    prog = day_program(folder)
+    out = folder / "day.npz"
+    wall, rss, rc = compile_child(prog, "-o", out)
+    size = out.stat().st_size / 1e9 if out.exists() else 0
+    print(f"20-hour program -> npz: wall {wall:.0f} s, peak RSS {rss:.0f} MB (limit 1536), rc {rc}, {size:.2f} GB")
+
+
+def case_jobs(folder: Path) -> None:
+    prog = changes_program(folder)
+    one, two = folder / "one.npz", folder / "two.npz"
+    w1, r1, c1 = compile_child(prog, "-o", one, "--jobs", "1")
+    w2, r2, c2 = compile_child(prog, "-o", two, "--jobs", "2")
+    same = one.exists() and two.exists() and one.read_bytes() == two.read_bytes()
+    print(f"tool changes ({prog.stat().st_size // 1000} kB of G-code): --jobs 1 {w1:.1f} s, --jobs 2 {w2:.1f} s, "
+          f"ratio {w1 / w2:.2f}x (target 1.7x), byte-identical {same}, rc {c1} {c2}, peak RSS {r1:.0f}/{r2:.0f} MB")
+
+
+def case_check(folder: Path) -> None:
+    sys.path.insert(0, str(REPO))
+    from gcodetraj.api import _plan
+    from gcodetraj.config import load_machine
+    from gcodetraj.emit.sample import sample_chunks
+    from gcodetraj.verify import DenseCheck
+
+    config = load_machine(None)
+    program, plan = _plan(str(day_program(folder, 2.0)), config, (0.0, 0.0, 0.0), None, "coupled")
+    check = DenseCheck(program, config.limits.to_limits(), config.planner.tolerance_for, config.planner.period)
+    rows, spent = 0, 0.0
+    for chunk in sample_chunks(plan.trajectory, config.planner.period):
+        t0 = time.perf_counter()
+        check.feed(*chunk)
+        spent += time.perf_counter() - t0
+        rows += len(chunk[0])
+    t0 = time.perf_counter()
+    ok = check.result().ok
+    spent += time.perf_counter() - t0
+    print(f"dense check: {rows:,} rows in {spent:.1f} s, {rows / spent / 1e6:.2f} M rows/s (target 1), ok {ok}")
+
+
+CASES = {"tiger": case_tiger, "day": case_day, "jobs": case_jobs, "check": case_check}
+
+if __name__ == "__main__":
+    chosen = sys.argv[1:] or list(CASES)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in chosen:
+            CASES[name](Path(tmp))
+    print("command: python bench/bench_long.py " + " ".join(chosen))
