@@ -295,3 +295,49 @@ def test_signal_during_the_write_leaves_no_file(tmp_path, sig, code):
     proc.send_signal(sig)
     assert proc.wait(60) == code
     assert sorted(os.listdir(tmp_path)) == ["long.ngc"]
+
+
+def _runs_program(folder: Path) -> Path:
+    prog = folder / "changes.ngc"
+    part = (REPO / "samples" / "tut.ngc").read_text().splitlines()
+    body = [line for line in part if line.strip() and not line.strip().upper().startswith(("M2", "M30", "%"))]
+    prog.write_text("\n".join(body + ["T1 M6"] + body + ["G4 P0.2"] + body + ["M2"]) + "\n")
+    return prog
+
+
+def test_one_program_on_two_workers_is_byte_identical(tmp_path):
+    prog = _runs_program(tmp_path)
+    config = load_machine(None)
+    serial, pool = tmp_path / "serial.csv", tmp_path / "pool.csv"
+    one = compile_to(str(prog), config, str(serial))
+    two = compile_to(str(prog), config, str(pool), workers=2)
+    assert one.report["solver"]["runs"] == two.report["solver"]["runs"] >= 3  # split at M6, G4, M2
+    assert serial.read_bytes() == pool.read_bytes()
+    try:
+        from dask.distributed import LocalCluster
+    except ImportError:
+        pytest.skip("dask.distributed cannot be imported (install gcodetraj[dask])")
+    dask = tmp_path / "dask.csv"
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
+        run = CliRunner().invoke(main, ["compile", str(prog), "-o", str(dask), "-q", "--scheduler",
+                                        cluster.scheduler_address])
+    assert run.exit_code == 0, run.output
+    assert dask.read_bytes() == serial.read_bytes()
+
+
+def test_a_program_without_stops_says_so(tmp_path):
+    prog = tmp_path / "one.ngc"
+    prog.write_text("G21 G90\nG1 X10 F3000\nG1 Y5\nM2\n")
+    run = CliRunner().invoke(main, ["compile", str(prog), "-o", str(tmp_path / "one.csv"), "-q", "--jobs", "2"])
+    assert run.exit_code == 0, run.output
+    assert "no programmed stops" in run.output and "planned in one run" in run.output
+
+
+def test_a_tool_change_stops_the_machine(tmp_path):
+    for text, runs in (("T2 M6\n", 2), ("", 1)):
+        prog = tmp_path / "m6.ngc"
+        prog.write_text(f"G21 G90\nG1 X10 F3000\n{text}G1 X20\nM2\n")
+        result = compile_program(str(prog), load_machine(None))
+        near = np.abs(result.table.p[:, 0] - 10) < 0.06  # a row step at 50 mm/s is 0.05 mm
+        slowest = np.linalg.norm(result.table.v[near], axis=1).min()
+        assert result.report["solver"]["runs"] == runs and (slowest < 0.1) == (runs == 2)

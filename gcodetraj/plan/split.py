@@ -42,7 +42,7 @@ def pool_runs(workers: int, progress=None):
         groups = batches(runs, workers * BATCHES_PER_WORKER)
         with ProcessPoolExecutor(max_workers=min(workers, len(groups)), mp_context=pool_context()) as pool:
             futures = [pool.submit(plan_batch, group, config) for group in groups]
-            return _gather(groups, (f.result for f in futures), progress)
+            return _gather(groups, (f.result() for f in futures), progress)
 
     return map_runs
 
