@@ -25,6 +25,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 CORPUS = Path(os.environ.get("GCODETRAJ_CORPUS", REPO.parent / "shared" / "corpus"))
 TIGER = CORPUS / "cam" / "CauldronDevelopmentLLC__CAMotics" / "examples" / "tiger" / "tiger.nc"
+CAM_LINES = 3000  # tiger's first lines for the check rate on moving rows
 PARTS = [CORPUS / "linuxcnc" / "nc_files" / "arcspiral.ngc", REPO / "samples" / "pocket.ngc",
          REPO / "samples" / "tut.ngc", REPO / "samples" / "star.ngc"]
 
@@ -96,6 +97,16 @@ def case_jobs(folder: Path) -> None:
 
 
 def case_check(folder: Path) -> None:
+    """The dense check alone: a 2-hour program of cuts and dwells, and CAM moves (tiger's first lines)."""
+    head = folder / "tiger_head.nc"
+    if TIGER.exists():
+        head.write_text("\n".join(TIGER.read_text().splitlines()[:CAM_LINES] + ["M2"]) + "\n")
+    for prog in (day_program(folder, 2.0), head):
+        if prog.exists():
+            check_rate(prog)
+
+
+def check_rate(prog: Path) -> None:
     sys.path.insert(0, str(REPO))
     from gcodetraj.api import _plan
     from gcodetraj.config import load_machine
@@ -103,18 +114,19 @@ def case_check(folder: Path) -> None:
     from gcodetraj.verify import DenseCheck
 
     config = load_machine(None)
-    program, plan = _plan(str(day_program(folder, 2.0)), config, (0.0, 0.0, 0.0), None, "coupled")
+    program, plan = _plan(str(prog), config, (0.0, 0.0, 0.0), None, "coupled")
     check = DenseCheck(program, config.limits.to_limits(), config.planner.tolerance_for, config.planner.period)
-    rows, spent = 0, 0.0
+    rows, spent, cpu = 0, 0.0, 0.0
     for chunk in sample_chunks(plan.trajectory, config.planner.period):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         check.feed(*chunk)
-        spent += time.perf_counter() - t0
+        spent, cpu = spent + time.perf_counter() - t0, cpu + time.process_time() - c0
         rows += len(chunk[0])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ok = check.result().ok
-    spent += time.perf_counter() - t0
-    print(f"dense check: {rows:,} rows in {spent:.1f} s, {rows / spent / 1e6:.2f} M rows/s (target 1), ok {ok}")
+    spent, cpu = spent + time.perf_counter() - t0, cpu + time.process_time() - c0
+    print(f"dense check of {prog.name}: {rows:,} rows in {spent:.1f} s wall ({rows / spent / 1e6:.2f} M rows/s, target 1), "
+          f"{cpu:.1f} s CPU ({rows / cpu / 1e6:.2f} M rows/s), ok {ok}")
 
 
 CASES = {"tiger": case_tiger, "day": case_day, "jobs": case_jobs, "check": case_check}

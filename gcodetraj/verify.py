@@ -238,18 +238,37 @@ class DenseCheck:
         g0 = self.n - carry  # table row of win[...][0]
         self.n += m
         with np.errstate(divide="ignore", invalid="ignore"):  # a repeated time fails "period"
-            self._rows(win, g0, carry)
-            self._items(win, g0)
+            self._period(win[0], win[5], g0)
+            if self._resting(win):
+                self._skip(g0, len(win[0]))
+            else:
+                self._rows(win, g0, carry)
+                self._items(win, g0)
             if self.cover is not None:
                 self.cover.feed(win, g0, carry, last=False)
         self.tail = [c[-CARRY:].copy() for c in win]
 
-    def _span(self, kind: str, g0: int, size: int, span: int, hold: int = 0) -> tuple[int, int]:
+    def _span(self, kind: str, g0: int, size: int, span: int) -> tuple[int, int]:
         """Items of ``span`` rows not yet checked whose rows are all in the window: local range."""
         lo = self.next_item.get(kind, 0) - g0
-        hi = max(size - span + 1 - hold, lo)
+        hi = max(size - span + 1, lo)
         self.next_item[kind] = g0 + hi
         return lo, hi
+
+    def _resting(self, win) -> bool:
+        """Whether the window is the inside of a dwell: one position, one line, v = a = j = 0,
+        time going forward. Every item there measures exactly 0, as an item already seen did
+        (the dwell's first rows, checked in full), so none changes a verdict."""
+        if self.tail is None or not all(w.top is not None for w in self.w.values()):
+            return False
+        t, p, v, a, j, line = win
+        return bool(line[0] == line[-1] and np.all(line == line[0]) and not v.any() and not a.any()
+                    and not j.any() and np.all(p == p[0]) and np.all(np.diff(t) > 0))
+
+    def _skip(self, g0: int, size: int) -> None:
+        for kind, span in (("velocity", 2), ("acceleration", 3), ("jerk", 4), ("va-consistency", 3),
+                           ("j-consistency", 2)):
+            self._span(kind, g0, size, span)
 
     def _rows(self, win, g0, carry) -> None:
         """Checks of one row each, on the rows new in this window."""
@@ -305,11 +324,9 @@ class DenseCheck:
         self.max_error = max(self.max_error, float(np.minimum.reduceat(dist, starts).max()))
         self.w["contour"].add(ratio, excess <= CONTOUR_SLACK, rows, t, line)
 
-    def _items(self, win, g0) -> None:
-        """Checks over consecutive rows (differences, consistency, period steps)."""
-        t, p, v, a, j, line = win
+    def _period(self, t, line, g0) -> None:
+        """Steps (i, i+1); the window's last one waits, it may be the table's last."""
         size = len(t)
-        # period: steps (i, i+1); the window's last one waits, it may be the table's last
         lo, hi = self._span("period", g0, size, 2)
         if hi > lo:
             if self.pending_step is not None:
@@ -323,6 +340,11 @@ class DenseCheck:
                 err[0] = max(err[0], abs(tt[0]))
             slack = 4 * EPS * np.maximum(np.abs(tt[:-1]), np.abs(tt[1:]))
             self.w["period"].add(err / self.h, err <= slack, g0 + np.arange(lo, hi), t[lo:hi], line[lo:hi])
+
+    def _items(self, win, g0) -> None:
+        """Checks over consecutive rows (differences, consistency)."""
+        t, p, v, a, j, line = win
+        size = len(t)
         # limits from positions: k! p[t_i .. t_i+k] over the window, each order from the one below
         f, err = p, None
         for k, name, lim in ((1, "velocity", self.vmax), (2, "acceleration", self.amax), (3, "jerk", self.jmax)):
