@@ -16,7 +16,6 @@ Nothing is returned, and nothing is written, unless the dense check passed. The 
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from collections.abc import Callable
@@ -205,7 +204,12 @@ def compile_to(path: str, config: MachineConfig, output: str, fmt: str = "csv", 
     from gcodetraj.emit.atomic import check_writable, resolve
     from gcodetraj.emit.report import write_report
     from gcodetraj.emit.sample import table_rows
-    from gcodetraj.emit.stream import check_free_space, stream_table, table_sizes, table_writer
+    from gcodetraj.emit.stream import (
+        check_free_space,
+        stream_table,
+        table_sizes,
+        table_writer,
+    )
     from gcodetraj.verify import DenseCheck
 
     t0 = time.perf_counter()

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -355,8 +356,8 @@ class DenseCheck:
             err = 2 * self.e_p / gap[:, 0] if err is None else k * (err[1:] + err[:-1]) / gap[:, 0]
             lo, hi = self._span(name, g0, size, k + 1)
             if hi > lo:
-                size_k = np.abs(f[lo:hi])
-                self.w[f"{name}-from-positions"].add(size_k / lim, lambda: size_k <= lim + err[lo:hi, None],
+                size_k, slack = np.abs(f[lo:hi]), lim + err[lo:hi, None]
+                self.w[f"{name}-from-positions"].add(size_k / lim, partial(np.less_equal, size_k, slack),
                                                      g0 + np.arange(lo, hi), t[lo:hi], line[lo:hi])
         # consistency of v and a with their neighbours (item i: rows i-1, i, i+1, reported at i)
         lo, hi = self._span("va-consistency", g0, size, 3)
