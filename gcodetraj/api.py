@@ -247,6 +247,8 @@ def compile_to(path: str, config: MachineConfig, output: str, fmt: str = "csv", 
     if mode == "coupled" and plan.stats.runs == 1:
         report["split"] = ("no programmed stops (M0, M1, M2, M6, G4, G61.1, G61 corners): "
                            "planned in one run, serially")
+    elif mode != "coupled":
+        report["split"] = f"--mode {mode} plans its chains serially"
     if report_path:
         write_report(report, report_path)
     return CompileResult(program, traj, None, verdict, report)

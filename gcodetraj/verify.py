@@ -28,6 +28,8 @@ splines), so a planner bug cannot hide itself. Bounds and why they hold:
   backwards along the polyline by more than 2 (tol + chord) + 2 via spacings + one row step at
   the velocity limit, |vmax| h (where the path is near itself for that long, e.g. at a stop,
   the nearest row is ambiguous); the line column must never decrease (blocks run in order).
+  A via is looked for near its expected place first, then in wider stretches of the rows that
+  may hold it; the first stretch that covers it gives its distance (at least the true one).
 - Rest: first and last rows have |v|, |a| <= 1e-9 and sit within 1e-6 mm of the program's
   start point and its last programmed point.
 - Period: t_0 = 0, t_i+1 - t_i = h (to 4 ulp of the larger of the two times), the last step in (0, h].
@@ -62,6 +64,7 @@ NEIGHBOURS = 2  # segments on each side of a row's own that a blend may sit near
 PAIR_CHUNK = 1 << 21  # (via, polyline edge) pairs evaluated at once
 CARRY = 3  # rows kept from one chunk to the next: a third difference spans four rows
 MARGIN = 3  # polyline rows kept before the earliest one an open segment may search
+RETRY_WIDTHS = (64, 4096)  # polyline edges searched around a via's expected place before its whole window
 BLOCK = 1 << 16  # rows checked at a time
 SURE = 1 - 1e-9  # ratios below this pass whatever the slack (a check's slack is never negative)
 
@@ -126,21 +129,22 @@ class _Worst:
         n = len(ratio)
         if n == 0:
             return
+        flat = ratio.reshape(n, -1)
+        at = int(np.argmax(flat))  # the first item holding the largest ratio (a NaN counts as largest)
+        i, worst = at // flat.shape[1], float(flat.flat[at])
+        if math.isnan(worst):
+            worst = math.inf  # 0/0 at a repeated time: as bad as it gets
         if callable(ok):  # where every ratio is clearly below 1, every item passes
-            ok = np.ones(n, dtype=bool) if ratio.max() < SURE else ok()
-        ok = np.asarray(ok, dtype=bool)
-        ratio = ratio.reshape(n, -1)
-        ratio = ratio.max(axis=1) if ratio.shape[1] > 1 else ratio[:, 0]
-        if np.isnan(ratio.max()):
-            ratio = np.where(np.isnan(ratio), np.inf, ratio)  # 0/0 at a repeated time: as bad as it gets
-        i = int(np.argmax(ratio))
-        if self.top is None or ratio[i] > self.top[0]:
-            self.top = (float(ratio[i]), _where(int(rows[i]), float(t[i]), int(line[i])))
-        if not ok.all():
-            bad = np.flatnonzero(~ok.reshape(n, -1).all(axis=1))
-            i = int(bad[np.argmax(ratio[bad])])
-            if self.bad is None or ratio[i] > self.bad[0]:
-                self.bad = (float(ratio[i]), _where(int(rows[i]), float(t[i]), int(line[i])))
+            ok = None if worst < SURE else ok()
+        if self.top is None or worst > self.top[0]:
+            self.top = (worst, _where(int(rows[i]), float(t[i]), int(line[i])))
+        if ok is not None and not np.all(ok):
+            row_ok = np.asarray(ok, dtype=bool).reshape(n, -1).all(axis=1)
+            bad = np.flatnonzero(~row_ok)
+            worst_of = np.where(np.isnan(flat[bad]), np.inf, flat[bad]).max(axis=1)
+            i = int(bad[np.argmax(worst_of)])
+            if self.bad is None or worst_of.max() > self.bad[0]:
+                self.bad = (float(worst_of.max()), _where(int(rows[i]), float(t[i]), int(line[i])))
 
     def check(self) -> Check:
         if self.top is None:
@@ -293,16 +297,46 @@ class DenseCheck:
         """Each row must lie within the tolerance of one of its candidate segments.
 
         A blend at a G0 -> G1 corner may sit in the rapid's wider band while nearer the feed move,
-        so every candidate is judged with its own tolerance and the best ratio counts.
+        so every candidate is judged with its own tolerance and the best ratio counts. A row's
+        best is at most its distance to its own line's segment, so only rows whose own distance
+        could make the block's worst (ratio or mm) need all candidates; if those rows fall short
+        of the bar that picked them, every row is measured in full.
         """
         fresh = np.ones(len(line), dtype=bool)  # a run repeating position and line (a dwell) is measured once
         fresh[1:] = np.any(p[1:] != p[:-1], axis=1) | (line[1:] != line[:-1])
         first = np.flatnonzero(fresh)
         p, line, rows, t = p[first], line[first], rows[first], t[first]
+        own = np.minimum(np.searchsorted(self.seg_line, line), len(self.segs) - 1)
+        has = self.seg_line[own] == line
+        d_own = np.where(has, self._distances(p, np.arange(len(line)), own), np.inf)
+        r_own = d_own / self.seg_tol[own]
+        bar = min(0.5 * float(r_own[has].max(initial=0.0)), SURE)
+        bar_mm = 0.5 * float(d_own[has].max(initial=0.0))
+        pick = np.flatnonzero(~has | (r_own >= bar) | (d_own >= bar_mm))
+        found = self._candidates(p[pick], line[pick])
+        if len(pick) < len(line) and (found[0].max(initial=0.0) < bar or found[2].max(initial=0.0) < bar_mm):
+            pick = np.arange(len(line))
+            found = self._candidates(p, line)
+        ratio, excess, nearest = found
+        self.max_error = max(self.max_error, float(nearest.max(initial=0.0)))
+        self.w["contour"].add(ratio, excess <= CONTOUR_SLACK, rows[pick], t[pick], line[pick])
+
+    def _candidates(self, p, line):
+        """Per row, over its candidate segments: the best ratio, the best excess over the
+        tolerance (mm) and the nearest distance (mm)."""
         w0, w1 = _windows(self.seg_line, line)
         counts = w1 - w0 + 1
         item = np.repeat(np.arange(len(line)), counts)
         segs = w0[item] + np.arange(len(item)) - np.repeat(np.cumsum(counts) - counts, counts)
+        dist = self._distances(p, item, segs)
+        starts = np.cumsum(counts) - counts
+        if not len(starts):
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        return (np.minimum.reduceat(dist / self.seg_tol[segs], starts),
+                np.minimum.reduceat(dist - self.seg_tol[segs], starts), np.minimum.reduceat(dist, starts))
+
+    def _distances(self, p, item, segs) -> np.ndarray:
+        """Distance from row ``item[k]`` to segment ``segs[k]``, for every k."""
         dist = np.empty(len(item))
         straight = self.straight[segs]
         k = np.flatnonzero(straight)  # lines and rapids, all at once
@@ -319,11 +353,7 @@ class DenseCheck:
             for g in np.flatnonzero(np.diff(bounds)):
                 sel = order[bounds[g]:bounds[g + 1]]
                 dist[sel] = self.segs[g].distance(p[item[sel]])
-        starts = np.cumsum(counts) - counts
-        ratio = np.minimum.reduceat(dist / self.seg_tol[segs], starts)
-        excess = np.minimum.reduceat(dist - self.seg_tol[segs], starts)
-        self.max_error = max(self.max_error, float(np.minimum.reduceat(dist, starts).max()))
-        self.w["contour"].add(ratio, excess <= CONTOUR_SLACK, rows, t, line)
+        return dist
 
     def _period(self, t, line, g0) -> None:
         """Steps (i, i+1); the window's last one waits, it may be the table's last."""
@@ -605,13 +635,21 @@ class _Coverage:
         edges = _Edges(self.p, self.line, at)
         holder = np.searchsorted(at, lam, side="right") - 2  # the edge before the one holding lam
         dist, match = edges.nearest(vias, holder, np.full(len(vias), 3), lam, scale, rho_v, line_v)
+        # not covered there: look around that place, wider and wider, then in the whole window
         retry = np.flatnonzero(dist > rho_v)
-        if len(retry):
+        for width in (*RETRY_WIDTHS, None):
+            if not len(retry):
+                break
             k = seg_of[retry]
-            again, where = edges.nearest(vias[retry], win0[k] - 1 - base, win1[k] - win0[k] + 2, lam[retry],
-                                         scale[retry], rho_v[retry], line_v[retry])
+            lo, count = win0[k] - 1 - base, win1[k] - win0[k] + 2
+            if width is not None:
+                near = np.clip(holder[retry] - width // 2, lo, lo + count - 1)
+                count = np.minimum(lo + count, near + width) - near
+                lo = near
+            again, where = edges.nearest(vias[retry], lo, count, lam[retry], scale[retry], rho_v[retry], line_v[retry])
             better = again < dist[retry]
             dist[retry[better]], match[retry[better]] = again[better], where[better]
+            retry = retry[dist[retry] > rho_v[retry]]
         ratio = dist / rho_v
         covered = ratio <= 1
         self.uncovered += int((~covered).sum())

@@ -341,3 +341,18 @@ def test_a_tool_change_stops_the_machine(tmp_path):
         near = np.abs(result.table.p[:, 0] - 10) < 0.06  # a row step at 50 mm/s is 0.05 mm
         slowest = np.linalg.norm(result.table.v[near], axis=1).min()
         assert result.report["solver"]["runs"] == runs and (slowest < 0.1) == (runs == 2)
+
+
+def test_a_failed_check_leaves_no_table(planned, tmp_path, monkeypatch):
+    path, config, _ = planned
+    from gcodetraj import verify
+    from gcodetraj.errors import VerificationError
+
+    def failing(self):
+        return verify.VerifyResult([verify.Check("contour", False, 2.0, "row 7")])
+
+    monkeypatch.setattr(verify.DenseCheck, "result", failing)
+    for fmt, name in (("csv", "t.csv"), ("npz", "t.npz"), ("halstreamer", "t.txt")):
+        with pytest.raises(VerificationError, match="nothing was written"):
+            compile_to(str(path), config, str(tmp_path / name), fmt, report_path=str(tmp_path / "r.json"))
+    assert os.listdir(tmp_path) == []
