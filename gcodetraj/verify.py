@@ -194,7 +194,7 @@ class DenseCheck:
             self.feed_lines, first = np.unique(self.seg_line, return_index=True)
             self.feed_cap = np.maximum.reduceat(self.seg_feed, first)  # segments of one line are adjacent
             self.cover = _Coverage(self)
-            reach = float(np.max(np.abs(self.cover.vias))) + float(self.cover.spacing.max()) + float(self.seg_tol.max())
+            reach = self.cover.extent + float(self.cover.spacing.max()) + float(self.seg_tol.max())
         else:
             self.cover, reach = None, 0.0
         self.e_p = POSITION_ULPS * EPS * max(float(np.max(np.abs(self.start))), reach)
@@ -487,9 +487,10 @@ class _Coverage:
         self.rho = d.seg_tol + self.chord + CONTOUR_SLACK
         lengths = np.array([s.length for s in d.segs])
         n_via = np.clip(np.ceil(lengths / d.seg_tol).astype(np.int64) + 1, 2, VIA_CAP)
-        self.vias = np.concatenate([s.via_points(int(k)) for s, k in zip(d.segs, n_via)])
-        self.seg_of = np.repeat(np.arange(len(d.segs)), n_via)
-        self.frac = (np.arange(len(self.vias)) - np.repeat(np.cumsum(n_via) - n_via, n_via)) / (n_via - 1)[self.seg_of]
+        self.n_via = n_via  # the via-points themselves are made when their segments are settled
+        # the largest coordinate a via-point has: a line's at its ends
+        self.extent = max(float(np.max(np.abs([s.start, s.end]))) if s.kind in ("line", "rapid")
+                          else float(np.max(np.abs(s.via_points(int(k))))) for s, k in zip(d.segs, n_via))
         self.spacing = lengths / (n_via - 1)
         self.via_start = np.concatenate([[0], np.cumsum(n_via)])
         self.reach = 2 * self.rho + 2 * self.spacing  # how far back a match may go (see the notes)
@@ -626,9 +627,11 @@ class _Coverage:
         lam0 = (at_row(r0 - 1) + at_row(r0)) / 2
         lam1 = (at_row(r1) + at_row(r1 + 1)) / 2
         v0, v1 = self.via_start[s0], self.via_start[s1]
-        seg_of = self.seg_of[v0:v1] - s0
+        counts = self.n_via[s0:s1]
+        seg_of = np.repeat(np.arange(s1 - s0), counts)
+        vias = np.concatenate([self.d.segs[k].via_points(int(n)) for k, n in zip(range(s0, s1), counts)])
+        frac = (np.arange(v1 - v0) - np.repeat(np.cumsum(counts) - counts, counts)) / (counts - 1)[seg_of]
         seg = seg_of + s0
-        vias, frac = self.vias[v0:v1], self.frac[v0:v1]
         lam = lam0[seg_of] + frac * (lam1 - lam0)[seg_of]
         scale = (np.abs(lam1 - lam0) + 2 * self.rho[s] + self.spacing[s])[seg_of]
         rho_v, line_v = self.rho[seg], self.seg_line[seg]
@@ -673,7 +676,7 @@ class _Coverage:
         self.ahead, self.at_ahead, self.reach_lead = int(ahead[-1]), float(at_ahead[-1]), float(lead[-1])
 
     def checks(self) -> list[Check]:
-        self.cover.detail = {"via_points": len(self.vias), "chord_allowance_mm": self.chord,
+        self.cover.detail = {"via_points": int(self.via_start[-1]), "chord_allowance_mm": self.chord,
                              "uncovered": self.uncovered}
         self.order.detail = {"max_backtrack_mm": self.back, "line_decreases": self.decreases}
         return [self.cover.check(), self.order.check()]
