@@ -108,6 +108,7 @@ def _plan(path, config, start, progress, mode, workers=1, scheduler=None):
     return program, planner(mode)(program, config, progress)
 
 
+LONG_ROWS = 4_000_000  # a table this long gets the planner's LP cache back before it is checked and written
 TOLERANCE_POLICY = ("G0 rapid_tolerance_mm; G61 exact_tolerance_mm; G64 P its P (at least exact_tolerance_mm); "
                     "else tolerance_mm")
 
@@ -221,6 +222,10 @@ def compile_to(path: str, config: MachineConfig, output: str, fmt: str = "csv", 
     traj, period = plan.trajectory, config.planner.period
     meta = table_meta(path, config, traj.duration, mode, start, machine)
     rows, _ = table_rows(traj.duration, period)
+    if mode == "coupled" and rows > LONG_ROWS:
+        from gcodetraj.plan.window import release_lps
+
+        release_lps()
     sizes = table_sizes(traj, period, meta, columns)
     limits = config.limits.to_limits()
     check = DenseCheck(program, limits, config.planner.tolerance_for, period)
