@@ -25,8 +25,13 @@ cluster (--scheduler tcp://HOST:PORT; needs gcodetraj[dask], and workers that se
 same files at the same paths). One program with --jobs/--scheduler: its runs between
 programmed stops (M0 M1 M2 M6 G4 G61.1) are planned in parallel, same table bytes.
 A failing program is reported and the others go on; a summary table (program, motion
-time, wall time, verdict) ends the run; exit code 1 if any failed. Tables are byte-identical whatever N or the scheduler (reports differ only in
-wall_time_s).
+time, wall time, verdict) ends the run; exit code 1 if any failed. Tables are
+byte-identical whatever N or the scheduler (reports differ only in wall_time_s).
+
+\b
+Any length: the table is sampled, checked and written in chunks. The output folder must
+exist (checked before planning), the file system must have room for the table (checked
+before writing); --dry-run prints motion time, rows and each format's size instead.
 
 \b
 --format halstreamer writes LinuxCNC halstreamer input: one line per servo period, the
