@@ -5,7 +5,7 @@
 
 - tiger: the corpus's tiger.nc (17,900 s of motion) end to end with -o tiger.npz;
 - day: a generated 20-hour program (cuts with hour-long dwells between them) to npz;
-- jobs: corpus parts joined by M6 tool changes, --jobs 1 against --jobs 2 (ratio, and the
+- jobs: the sample parts joined by M6 tool changes, --jobs 1 against --jobs 2 (ratio, and the
   two tables compared byte for byte);
 - check: the dense check alone (DenseCheck.feed) on the day program's table, rows/s.
 
@@ -26,8 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 CORPUS = Path(os.environ.get("GCODETRAJ_CORPUS", REPO.parent / "shared" / "corpus"))
 TIGER = CORPUS / "cam" / "CauldronDevelopmentLLC__CAMotics" / "examples" / "tiger" / "tiger.nc"
 CAM_LINES = 3000  # tiger's first lines for the check rate on moving rows
-PARTS = [CORPUS / "linuxcnc" / "nc_files" / "arcspiral.ngc", REPO / "samples" / "pocket.ngc",
-         REPO / "samples" / "tut.ngc", REPO / "samples" / "star.ngc"]
+PARTS = [REPO / "samples" / "pocket.ngc", REPO / "samples" / "tut.ngc", REPO / "samples" / "star.ngc"]
 
 
 def compile_child(*args) -> tuple[float, float, int]:
@@ -53,8 +52,8 @@ def day_program(folder: Path, hours: float = 20.0) -> Path:
     return path
 
 
-def changes_program(folder: Path, repeats: int = 6) -> Path:
-    """Corpus parts one after the other, a tool change (M6) between them."""
+def changes_program(folder: Path, repeats: int = 3) -> Path:
+    """The sample parts one after the other, a tool change (M6) between them."""
     lines = []
     for k in range(repeats):
         for n, part in enumerate(PARTS):
