@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass
 
 from gcodetraj.errors import GcodetrajError, SourceSpot
+from gcodetraj.workers import dask_client, pool_context
 
 EXTENSIONS = {"csv": ".csv", "npz": ".npz", "halstreamer": ".txt"}
 
@@ -141,18 +142,6 @@ def _crashed(job: Job, e: BaseException) -> Outcome:
     return Outcome(job.program, False, None, 0.0, f"{job.program}: error: the worker failed: {type(e).__name__}: {e}")
 
 
-def pool_context():
-    """forkserver (workers fork from a clean server with the compiler preloaded), else spawn."""
-    import multiprocessing as mp
-
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["gcodetraj.api", "gcodetraj.batch", "gcodetraj.plan.coupled",
-                                    "gcodetraj.verify", "gcodetraj.emit.table_csv"])
-        return ctx
-    return mp.get_context("spawn")
-
-
 def _local_pool(jobs, config, start, workers, done):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -167,19 +156,6 @@ def _local_pool(jobs, config, start, workers, done):
                 out[i] = _crashed(jobs[i], e)
             done(out[i])
     return [out[i] for i in range(len(jobs))]
-
-
-def dask_client(scheduler: str):
-    """A client of the Dask scheduler at ``scheduler``; a clean error if Dask or it is missing."""
-    try:
-        import dask.config
-        from dask.distributed import Client
-    except ImportError:
-        raise GcodetrajError("--scheduler needs Dask: pip install 'gcodetraj[dask]'") from None
-    try:  # how long to try: Dask's distributed.comm.timeouts.connect (30 s unless configured)
-        return Client(scheduler, timeout=dask.config.get("distributed.comm.timeouts.connect"))
-    except (OSError, TimeoutError, ValueError) as e:
-        raise GcodetrajError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
 
 
 def _dask(jobs, config, start, scheduler, done):

@@ -37,7 +37,7 @@ def pool_runs(workers: int, progress=None):
     def map_runs(runs, config):
         from concurrent.futures import ProcessPoolExecutor
 
-        from gcodetraj.batch import pool_context
+        from gcodetraj.workers import pool_context
 
         groups = batches(runs, workers * BATCHES_PER_WORKER)
         with ProcessPoolExecutor(max_workers=min(workers, len(groups)), mp_context=pool_context()) as pool:
@@ -51,7 +51,7 @@ def dask_runs(scheduler: str, progress=None):
     """``map_runs`` for plan_coupled on the Dask cluster at ``scheduler`` (tcp://host:port)."""
 
     def map_runs(runs, config):
-        from gcodetraj.batch import dask_client
+        from gcodetraj.workers import dask_client
 
         client = dask_client(scheduler)
         try:
