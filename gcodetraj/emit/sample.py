@@ -10,7 +10,7 @@ import numpy as np
 from gcodetraj.errors import GcodetrajError
 from gcodetraj.trajectory import Trajectory
 
-CHUNK_ROWS = 1 << 19  # rows sampled, checked and written at a time: bounds the memory
+CHUNK_ROWS = 1 << 17  # rows sampled, checked and written at a time: bounds the memory
 
 
 class TableFormatError(GcodetrajError):
