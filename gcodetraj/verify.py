@@ -518,7 +518,7 @@ class _Coverage:
     def feed(self, win, g0: int, carry: int, last: bool) -> None:
         """Take the window's rows not yet taken (all but its last, which needs its successor to
         know whether it repeats, unless ``last``), then settle what can be settled."""
-        t, p, v, a, j, line = win
+        t, p, line = win[0], win[1], win[5]
         lo = self.taken - g0
         hi = len(t) if last else len(t) - 1
         if hi > lo:
