@@ -1,9 +1,10 @@
 """Long programs: peak memory and wall time of whole compiles, and --jobs on one program.
 
     python bench/bench_long.py               # all cases below
-    python bench/bench_long.py day jobs      # some of them: tiger, day, jobs, check
+    python bench/bench_long.py day jobs      # some of them: tiger, arrays, day, jobs, check
 
 - tiger: the corpus's tiger.nc (17,900 s of motion) end to end with -o tiger.npz;
+- arrays: tiger.nc planned once, its streamed npz compared with the in-memory table (needs ~3 GB);
 - day: a generated 20-hour program (cuts with hour-long dwells between them) to npz;
 - jobs: the sample parts joined by M6 tool changes, --jobs 1 against --jobs 2 (ratio, and the
   two tables compared byte for byte);
@@ -77,6 +78,35 @@ def case_tiger(folder: Path) -> None:
     print(f"tiger.nc -> npz: wall {wall:.0f} s, peak RSS {rss:.0f} MB (limit 1536), rc {rc}, {size:.2f} GB")
 
 
+def case_arrays(folder: Path) -> None:
+    """tiger.nc planned once; the streamed NPZ's arrays against the in-memory table of that plan."""
+    sys.path.insert(0, str(REPO))
+    import numpy as np
+
+    from gcodetraj.api import _plan, table_meta
+    from gcodetraj.config import load_machine
+    from gcodetraj.emit.sample import sample
+    from gcodetraj.emit.stream import stream_table, table_writer
+
+    if not TIGER.exists():
+        print(f"arrays: {TIGER} not found (set GCODETRAJ_CORPUS)")
+        return
+    config = load_machine(None)
+    _, plan = _plan(str(TIGER), config, (0.0, 0.0, 0.0), None, "coupled")
+    out = folder / "stream.npz"
+    with table_writer(out, "npz", table_meta(str(TIGER), config, plan.trajectory.duration, "coupled", (0, 0, 0),
+                                              None)) as write:
+        stream_table(plan.trajectory, config.planner.period, None, write)
+    table = sample(plan.trajectory, config.planner.period)
+    whole = {"t": table.t, "line": table.line}
+    for k, axis in enumerate("xyz"):
+        for prefix, col in (("", table.p), ("v", table.v), ("a", table.a), ("j", table.j)):
+            whole[prefix + axis] = col[:, k]
+    with np.load(out) as z:
+        same = all(np.array_equal(z[name], col) for name, col in whole.items())
+    print(f"tiger.nc streamed npz vs in-memory table: {len(table):,} rows, identical arrays {same}")
+
+
 def case_day(folder: Path) -> None:
     prog = day_program(folder)
     out = folder / "day.npz"
@@ -128,7 +158,7 @@ def check_rate(prog: Path) -> None:
           f"{cpu:.1f} s CPU ({rows / cpu / 1e6:.2f} M rows/s), ok {ok}")
 
 
-CASES = {"tiger": case_tiger, "day": case_day, "jobs": case_jobs, "check": case_check}
+CASES = {"tiger": case_tiger, "arrays": case_arrays, "day": case_day, "jobs": case_jobs, "check": case_check}
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or list(CASES)
