@@ -94,14 +94,23 @@ def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z"), mode
     return jobs
 
 
-def make_dirs(jobs: list[Job]) -> None:
-    """Create the output folders of several programs (-o DIR, --report DIR) up front."""
-    folders = {os.path.dirname(p) for j in jobs for p in (j.output, j.report) if p and p != "-"}
-    for folder in sorted(folders):
-        try:
-            os.makedirs(folder, exist_ok=True)
-        except OSError as e:
-            raise GcodetrajError(f"cannot make the folder: {e.strerror}", SourceSpot(folder)) from None
+def prepare_outputs(jobs: list[Job]) -> None:
+    """Before any planning: make the output folders of several programs (-o DIR, --report
+    DIR); then check that every output can be written. One program's folder must exist (a
+    missing one is an error, as for cp, never made silently)."""
+    from gcodetraj.emit.atomic import check_writable
+
+    if len(jobs) > 1:
+        folders = {os.path.dirname(p) for j in jobs for p in (j.output, j.report) if p and p != "-"}
+        for folder in sorted(folders):
+            try:
+                os.makedirs(folder, exist_ok=True)
+            except OSError as e:
+                raise GcodetrajError(f"cannot make the folder: {e.strerror}", SourceSpot(folder)) from None
+    for job in jobs:
+        check_writable(job.output, "npz is a zip archive" if job.fmt == "npz" else None)
+        if job.report:
+            check_writable(job.report)
 
 
 def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None) -> Outcome:
@@ -124,6 +133,8 @@ def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None) -> Outcome:
         return Outcome(job.program, True, motion, time.perf_counter() - t0, result.summary())
     except GcodetrajError as e:
         message = str(e).replace(job.source, job.program)
+    except BrokenPipeError:  # -o - | head: the reader went away, a normal end (cli/common.py)
+        raise
     except Exception as e:  # a bug of ours: one program fails, the batch goes on
         if os.environ.get("GCODETRAJ_DEBUG"):
             raise
@@ -199,7 +210,7 @@ def run_batch(jobs: list[Job], config, start=(0.0, 0.0, 0.0), workers: int = 1, 
     ``done(outcome)`` is called as each program finishes.
     """
     done = done or (lambda outcome: None)
-    make_dirs(jobs)
+    prepare_outputs(jobs)
     if scheduler:
         return _dask(jobs, config, start, scheduler, done)
     if workers > 1 and len(jobs) > 1:
