@@ -31,6 +31,9 @@ class Curve:
     program: Program  # what the table is checked against: the fitted curve (a piece a G1 move), or the program
     fit: dict | None = None  # method, control points, via-points, deviation from the polyline
     u_marks: tuple = ()  # (u, source line): each G1 move from its first via-point's parameter on
+    # a fit's measured distances (mm): curve samples to each move (moves, samples), each move to the curve
+    to_moves: np.ndarray | None = None
+    to_curve: np.ndarray | None = None
 
 
 def _spot(path: str, line: int) -> SourceSpot:
@@ -72,13 +75,11 @@ def pareto_curve(program: Program, path: str, fit: str = "interpolate", n_fit: i
 def require_within_tolerance(curve: Curve, program: Program, path: str, tolerance) -> None:
     """A fitted curve that is to stand for the G1 moves must stay within their tolerance
     (``tolerance(segment)``, mm), both ways; else a ParetoInputError naming the worst move."""
-    segs = program.segments
-    pts = curve.seg.at(np.linspace(0.0, 1.0, CURVE_SAMPLES))
-    dist = np.stack([s.distance(pts) for s in segs])  # (moves, samples)
+    segs, dist = program.segments, curve.to_moves
     tol = np.array([tolerance(s) for s in segs])
     nearest = np.argmin(dist, axis=0)
-    excess = dist[nearest, np.arange(len(pts))] / tol[nearest]
-    back = [curve.seg.distance(s.at(np.linspace(0.0, 1.0, LINE_SAMPLES))).max() / t for s, t in zip(segs, tol)]
+    excess = dist[nearest, np.arange(dist.shape[1])] / tol[nearest]
+    back = curve.to_curve / tol
     worst_seg = int(nearest[np.argmax(excess)]) if excess.max() >= max(back) else int(np.argmax(back))
     ratio = max(float(excess.max()), float(max(back)))
     if ratio <= 1.0:
@@ -104,7 +105,8 @@ def _fitted(program, path, segs, method, n_fit, end_rest) -> Curve:
     feed = min(float(s.feed) for s in segs)
     seg = Spline(f.ctrl, DEGREE, segs[0].line, feed, segs[0].control, f.knots)
     curve_pts = seg.at(np.linspace(0.0, 1.0, CURVE_SAMPLES))
-    to_poly = np.min([s.distance(curve_pts) for s in segs], axis=0)
+    to_moves = np.stack([s.distance(curve_pts) for s in segs])  # (moves, samples)
+    to_poly = to_moves.min(axis=0)
     to_curve = seg.distance(np.vstack([s.at(np.linspace(0.0, 1.0, LINE_SAMPLES)) for s in segs]))
     worst = int(np.argmax(to_poly))
     info = {"method": method, "end_rest": end_rest, "degree": DEGREE, "n_ctrl": len(f.ctrl), "via_points": len(via),
@@ -116,7 +118,8 @@ def _fitted(program, path, segs, method, n_fit, end_rest) -> Curve:
             "control_points": f.ctrl.tolist(), "knots": f.knots.tolist()}
     marks = tuple((float(u), s.line) for u, s in zip(f.params, segs))
     pieces = [Spline(c, DEGREE, s.line, s.feed, s.control, k) for (c, k), s in zip(_split(f, DEGREE), segs)]
-    return Curve(seg, Program(program.file, program.start, pieces), info, marks)
+    return Curve(seg, Program(program.file, program.start, pieces), info, marks, to_moves,
+                 to_curve.reshape(len(segs), LINE_SAMPLES).max(axis=1))
 
 
 def _split(f, p: int):
