@@ -19,7 +19,6 @@ stable: it shows what a table, even one that fails the check, would do on the ma
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from collections.abc import Callable
@@ -63,7 +62,7 @@ def _block_durations(traj) -> dict[str, float]:
     return {str(k): round(v, 12) for k, v in sorted(out.items())}
 
 
-def _report(program, config, plan, table, check, wall) -> dict:
+def _report(program, config, plan, ratios, check, wall) -> dict:
     limits = config.limits.to_limits()
     contour = next((c for c in check.checks if c.name == "contour"), None)
     return {
@@ -71,7 +70,7 @@ def _report(program, config, plan, table, check, wall) -> dict:
         "source": os.path.basename(program.file),
         "motion_time_s": float(plan.trajectory.duration),
         "block_durations_s": _block_durations(plan.trajectory),
-        "max_ratio": limits.ratios(table.v, table.a, table.j),
+        "max_ratio": ratios,
         "max_contour_error_mm": float(contour.detail.get("max_error_mm", 0.0)) if contour else 0.0,
         "max_contour_error_ratio": float(contour.worst_ratio) if contour else 0.0,  # error / that block's tolerance
         # the row of the largest ratio: its error, the block that judged it and that block's tolerance
@@ -86,19 +85,6 @@ def _report(program, config, plan, table, check, wall) -> dict:
         "notes": list(program.notes),  # what the interpreter read and ignored, or assumed
         "wall_time_s": wall,
     }
-
-
-def _check_table_size(traj, planner, path: str) -> None:
-    rows = math.ceil(traj.duration / planner.period) + 1
-    if rows <= planner.max_rows:
-        return
-    line, seconds = max(_block_durations(traj).items(), key=lambda kv: kv[1])
-    raise GcodetrajError(
-        f"the table would have {rows:,} rows ({traj.duration:,.1f} s of motion at a {planner.period:g} s "
-        f"period), more than [planner] max_rows = {planner.max_rows:,}; line {line} alone takes "
-        f"{seconds:,.1f} s. Raise max_rows in the machine file if this machine has the memory "
-        "(about 0.45 kB a row), lengthen the period, or split the program",
-        SourceSpot(path, int(line)))
 
 
 def planner(mode: str):
@@ -118,9 +104,75 @@ def planner(mode: str):
 MODES = ("coupled", "exact", "stop", "grid")  # the keys planner() knows
 
 
+def _plan(path, config, start, progress, mode, workers=1, scheduler=None):
+    """Load and plan a program -> (program, PlanResult); ``workers`` > 1 or ``scheduler``
+    plans the runs between programmed stops in parallel (coupled mode, plan/split.py)."""
+    from gcodetraj.gcode.load import load_program
+
+    if mode not in MODES:
+        raise GcodetrajError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
+    program = load_program(path, start, config.gcode_options())
+    if not program.segments:
+        raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
+    if mode == "coupled" and (workers > 1 or scheduler):
+        from gcodetraj.plan.coupled import plan_coupled
+        from gcodetraj.plan.split import dask_runs, pool_runs
+
+        runs = dask_runs(scheduler, progress) if scheduler else pool_runs(workers, progress)
+        return program, plan_coupled(program, config, None, runs)
+    return program, planner(mode)(program, config, progress)
+
+
+LONG_ROWS = 4_000_000  # a table this long gets the planner's LP cache back before it is checked and written
+TOLERANCE_POLICY = ("G0 rapid_tolerance_mm; G61 exact_tolerance_mm; G64 P its P (at least exact_tolerance_mm); "
+                    "else tolerance_mm")
+
+
+def table_meta(path, config: MachineConfig, duration: float, mode: str, start, machine: str | None) -> dict:
+    """The table's header: what it was compiled from, so that it can be checked again alone
+    (``verify`` takes the limits, tolerances and start from here when given none)."""
+    from gcodetraj import __version__
+    from gcodetraj.emit.table_csv import format_numbers
+
+    lim, opts, gcode = config.limits.to_limits(), config.planner, config.gcode
+    return {"period_s": float(opts.period), "source": os.path.basename(path), "motion_time_s": float(duration),
+            "mode": mode, "tolerance_mm": opts.tolerance, "rapid_tolerance_mm": opts.rapid_tolerance,
+            "exact_tolerance_mm": opts.exact_tolerance, "tolerance_policy": TOLERANCE_POLICY,
+            "vmax_mm_s": ",".join(format_numbers(lim.vmax)), "amax_mm_s2": ",".join(format_numbers(lim.amax)),
+            "jmax_mm_s3": ",".join(format_numbers(lim.jmax)), "start_mm": ",".join(format_numbers(start)),
+            "machine_file": machine or "none (defaults and flags)", "block_delete": str(gcode.block_delete).lower(),
+            "tool_table": gcode.tool_table or "none", "subroutine_path": os.pathsep.join(gcode.subroutine_path) or "none",
+            "gcodetraj_version": __version__}
+
+
+def recorded_config(meta: dict) -> tuple[MachineConfig | None, tuple | None]:
+    """The machine configuration and start point a table's header records (None where absent)."""
+    from gcodetraj.config import load_machine
+
+    def triple(key):
+        return [float(v) for v in str(meta[key]).split(",")]
+
+    try:
+        start = tuple(triple("start_mm")) if "start_mm" in meta else None
+        if "vmax_mm_s" not in meta:
+            return None, start
+        gcode = {}
+        if "block_delete" in meta:  # how the program was read
+            tools, folders = str(meta.get("tool_table", "none")), str(meta.get("subroutine_path", "none"))
+            gcode = {"block_delete": str(meta["block_delete"]) == "true", "tool_table": None if tools == "none" else tools,
+                     "subroutine_path": () if folders == "none" else tuple(folders.split(os.pathsep))}
+        return load_machine(None, {
+            "limits": {"vmax": triple("vmax_mm_s"), "amax": triple("amax_mm_s2"), "jmax": triple("jmax_mm_s3")},
+            "planner": {"tolerance": float(meta["tolerance_mm"]), "rapid_tolerance": float(meta["rapid_tolerance_mm"]),
+                        "exact_tolerance": float(meta["exact_tolerance_mm"])}, "gcode": gcode}), start
+    except (KeyError, ValueError, ConfigError) as e:
+        raise GcodetrajError(f"the table's header records unreadable limits: {e}") from None
+
+
 def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
                     progress: Callable[[int, int], None] | None = None, mode: str = "coupled") -> CompileResult:
-    """Load, plan, sample and densely check a program. Raises GcodetrajError on any failure.
+    """Load, plan, sample and densely check a program, the table in memory (for programs that
+    fit; ``compile_to`` streams any length to a file). Raises GcodetrajError on any failure.
 
     ``mode``: "coupled" (reshape within the tolerance, the default), "exact" (time-optimal along
     the unchanged path), "stop" (exact mode with a stop at the end of every block, the
@@ -128,24 +180,18 @@ def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
     usually fail the dense check). ``config.planner.exact_spans`` sets N for exact/stop/grid.
     ``progress(done_pieces, total_pieces)`` goes to the planner."""
     from gcodetraj.emit.sample import sample
-    from gcodetraj.gcode.load import load_program
     from gcodetraj.verify import verify_table
 
-    if mode not in MODES:
-        raise GcodetrajError(f"unknown mode {mode!r}: expected one of {', '.join(MODES)}")
     t0 = time.perf_counter()
-    program = load_program(path, start, config.gcode_options())
-    if not program.segments:
-        raise GcodetrajError("the program has no motion to plan", SourceSpot(path))
-    plan = planner(mode)(program, config, progress)
-    _check_table_size(plan.trajectory, config.planner, path)
+    program, plan = _plan(path, config, start, progress, mode)
     table = sample(plan.trajectory, config.planner.period, os.path.basename(path))
-    check = verify_table(table, program, config.limits.to_limits(), config.planner.tolerance_for)
+    table.meta.update(table_meta(path, config, plan.trajectory.duration, mode, start, None))
+    limits = config.limits.to_limits()
+    check = verify_table(table, program, limits, config.planner.tolerance_for)
     _require_pass(check, "the planned table", path)
-    wall = time.perf_counter() - t0
-    report = _report(program, config, plan, table, check, wall)
+    report = _report(program, config, plan, limits.ratios(table.v, table.a, table.j), check,
+                     time.perf_counter() - t0)
     report["mode"] = mode
-    table.meta.update({"mode": mode, "tolerance_mm": config.planner.tolerance})
     return CompileResult(program, plan.trajectory, table, check, report)
 
 
@@ -164,14 +210,103 @@ def write_outputs(result: CompileResult, output: str, fmt: str, report_path: str
         write_report(result.report, report_path)
 
 
-def verify_program(program_path: str, table_path: str, config: MachineConfig, start=(0.0, 0.0, 0.0)):
-    """Check a table file (CSV or NPZ) against its program and the limits -> VerifyResult."""
+# --- compile of any length: streamed to the output -------------------------------------------
+
+def compile_to(path: str, config: MachineConfig, output: str, fmt: str = "csv", *, columns=("x", "y", "z"),
+               report_path: str | None = None, start=(0.0, 0.0, 0.0), progress=None, mode: str = "coupled",
+               workers: int = 1, scheduler: str | None = None, dry_run: bool = False,
+               machine: str | None = None) -> CompileResult:
+    """Plan a program and stream its table to ``output`` in chunks (sample, dense check, write),
+    so memory does not grow with its length; the result holds no table.
+
+    The outputs are checked before planning (a missing folder, a directory, npz to a stream),
+    the free space before writing. A file gets the table only if the whole check passed (a
+    temporary file renamed at the end); a stream (``-``, a FIFO, a device) is checked in a
+    first pass and written in a second. ``dry_run``: plan, then report motion time, rows and
+    each format's size (``report["sizes"]``) without writing anything."""
+    from gcodetraj.emit.atomic import check_writable, resolve
+    from gcodetraj.emit.report import write_report
+    from gcodetraj.emit.sample import table_rows
+    from gcodetraj.emit.stream import (
+        check_free_space,
+        stream_table,
+        table_sizes,
+        table_writer,
+    )
+    from gcodetraj.verify import DenseCheck
+
+    t0 = time.perf_counter()
+    if not dry_run:
+        folder = check_writable(output, "npz output is a zip archive" if fmt == "npz" else None)
+        if report_path:
+            check_writable(report_path)
+    program, plan = _plan(path, config, start, progress, mode, workers, scheduler)
+    traj, period = plan.trajectory, config.planner.period
+    meta = table_meta(path, config, traj.duration, mode, start, machine)
+    rows, _ = table_rows(traj.duration, period)
+    if mode == "coupled" and rows > LONG_ROWS:
+        from gcodetraj.plan.window import release_lps
+
+        release_lps()
+    sizes = table_sizes(traj, period, meta, columns)
+    limits = config.limits.to_limits()
+    check = DenseCheck(program, limits, config.planner.tolerance_for, period)
+    if dry_run:
+        report = {"source": meta["source"], "motion_time_s": traj.duration, "rows": rows, "sizes": sizes,
+                  "period_s": period, "solver": plan.stats.to_json()}
+        return CompileResult(program, traj, None, None, report)
+    if folder:
+        check_free_space(output, folder, sizes[fmt] * (2 if fmt == "npz" else 1), rows)  # npz: columns, then the zip
+    if resolve(output)[1]:  # a stream cannot be taken back: check everything first
+        peaks = stream_table(traj, period, check)
+        verdict = check.result()
+        _require_pass(verdict, "the planned table", path)
+        with table_writer(output, fmt, meta, columns) as write:
+            stream_table(traj, period, write=write)
+    else:
+        with table_writer(output, fmt, meta, columns) as write:
+            peaks = stream_table(traj, period, check, write)
+            verdict = check.result()
+            _require_pass(verdict, "the planned table", path)
+    ratios = {q: (peaks[k] / lim).tolist() for k, (q, lim) in enumerate(zip("vaj", limits))}
+    report = _report(program, config, plan, ratios, verdict, time.perf_counter() - t0)
+    report.update({"mode": mode, "rows": rows})
+    if mode == "coupled" and plan.stats.runs == 1:
+        report["split"] = ("no programmed stops (M0, M1, M2, M6, G4, G61.1, G61 corners): "
+                           "planned in one run, serially")
+    elif mode != "coupled":
+        report["split"] = f"--mode {mode} plans its chains serially"
+    if report_path:
+        write_report(report, report_path)
+    return CompileResult(program, traj, None, verdict, report)
+
+
+def dry_run_summary(result: CompileResult) -> str:
+    """``--dry-run``: motion time, rows and each format's size."""
+    from gcodetraj.emit.stream import size_text
+
+    r = result.report
+    sizes = ", ".join(f"{fmt} {'about ' if fmt != 'npz' else ''}{size_text(n)}" for fmt, n in r["sizes"].items())
+    return (f"{r['source']}: motion {r['motion_time_s']:.4f} s, {r['rows']:,} rows at {r['period_s']:g} s; "
+            f"{sizes}; nothing written (--dry-run)")
+
+
+def verify_program(program_path: str, table_path: str, config: MachineConfig | None = None, start=None,
+                   gcode_options=None):
+    """Check a table file (CSV or NPZ) against its program and the limits -> VerifyResult.
+    ``config``, ``start`` or ``gcode_options`` (how the program is read: block delete, tool
+    table, subroutine path) None: the ones the table's header records (else the defaults)."""
+    from gcodetraj.config import load_machine
     from gcodetraj.emit.read import read_table
     from gcodetraj.gcode.load import load_program
     from gcodetraj.verify import verify_table
 
-    program = load_program(program_path, start, config.gcode_options())
     table = read_table(table_path, program_path)
+    recorded, recorded_start = recorded_config(table.meta)
+    recorded = recorded or load_machine(None)
+    config = config or recorded
+    start = start if start is not None else recorded_start or (0.0, 0.0, 0.0)
+    program = load_program(program_path, start, gcode_options or recorded.gcode_options())
     return verify_table(table, _checked_path(program, program_path, table), config.limits.to_limits(),
                         config.planner.tolerance_for)
 

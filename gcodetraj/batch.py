@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass
 
 from gcodetraj.errors import GcodetrajError, SourceSpot
+from gcodetraj.workers import dask_client, pool_context
 
 EXTENSIONS = {"csv": ".csv", "npz": ".npz", "halstreamer": ".txt"}
 
@@ -42,6 +43,8 @@ class Job:
     fmt: str = "csv"
     columns: tuple[str, ...] = ("x", "y", "z")
     mode: str = "coupled"  # planner mode, see gcodetraj.api.compile_program
+    machine: str | None = None  # the machine file, as given (recorded in the table's header)
+    dry_run: bool = False  # plan and print the table's size, write nothing
 
 
 @dataclass(frozen=True)
@@ -57,7 +60,8 @@ def _abs(path: str) -> str:
     return path if path == "-" else os.path.abspath(path)
 
 
-def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z"), mode="coupled") -> list[Job]:
+def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z"), mode="coupled", machine=None,
+              dry_run=False) -> list[Job]:
     """One Job per program with its table and report paths (rule in the module notes)."""
     ext = EXTENSIONS[fmt]
     several = len(programs) > 1
@@ -83,7 +87,7 @@ def plan_jobs(programs, output, report, fmt="csv", columns=("x", "y", "z"), mode
         rep = None
         if report is not None:
             rep = os.path.join(report, stem(prog) + ".json") if several or os.path.isdir(report) else report
-        jobs.append(Job(prog, _abs(prog), _abs(out), rep and _abs(rep), fmt, tuple(columns), mode))
+        jobs.append(Job(prog, _abs(prog), _abs(out), rep and _abs(rep), fmt, tuple(columns), mode, machine, dry_run))
     seen: dict[str, str] = {}
     for job in jobs:
         for path in (job.output, job.report):
@@ -113,24 +117,22 @@ def prepare_outputs(jobs: list[Job]) -> None:
             check_writable(job.report)
 
 
-def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None) -> Outcome:
-    """Compile one program and write its files; every failure becomes a failed Outcome."""
+def run_job(job: Job, config, start=(0.0, 0.0, 0.0), progress=None, workers: int = 1,
+            scheduler: str | None = None) -> Outcome:
+    """Compile one program and write its files; every failure becomes a failed Outcome.
+    ``workers`` > 1 or ``scheduler``: its runs between programmed stops are planned in parallel."""
     t0 = time.perf_counter()
     try:
-        from gcodetraj.api import compile_program, write_outputs
+        from gcodetraj.api import compile_to, dry_run_summary
 
-        result = compile_program(job.source, config, tuple(start), progress, job.mode)
-        if job.fmt == "halstreamer":
-            from gcodetraj.emit.halstreamer import write_halstreamer
-            from gcodetraj.emit.report import write_report
-
-            write_halstreamer(result.table, job.output, job.columns)
-            if job.report:
-                write_report(result.report, job.report)
-        else:
-            write_outputs(result, job.output, job.fmt, job.report)
+        result = compile_to(job.source, config, job.output, job.fmt, columns=job.columns, report_path=job.report,
+                            start=tuple(start), progress=progress, mode=job.mode, workers=workers,
+                            scheduler=scheduler, dry_run=job.dry_run, machine=job.machine)
         motion = float(result.report["motion_time_s"])
-        return Outcome(job.program, True, motion, time.perf_counter() - t0, result.summary())
+        message = dry_run_summary(result) if job.dry_run else result.summary()
+        if "split" in result.report and (workers > 1 or scheduler):
+            message += f"\n{job.program}: {result.report['split']}"
+        return Outcome(job.program, True, motion, time.perf_counter() - t0, message)
     except GcodetrajError as e:
         message = str(e).replace(job.source, job.program)
     except BrokenPipeError:  # -o - | head: the reader went away, a normal end (cli/common.py)
@@ -146,23 +148,11 @@ def _crashed(job: Job, e: BaseException) -> Outcome:
     return Outcome(job.program, False, None, 0.0, f"{job.program}: error: the worker failed: {type(e).__name__}: {e}")
 
 
-def _pool_context():
-    """forkserver (workers fork from a clean server with the compiler preloaded), else spawn."""
-    import multiprocessing as mp
-
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["gcodetraj.api", "gcodetraj.batch", "gcodetraj.plan.coupled",
-                                    "gcodetraj.verify", "gcodetraj.emit.table_csv"])
-        return ctx
-    return mp.get_context("spawn")
-
-
 def _local_pool(jobs, config, start, workers, done):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     out: dict[int, Outcome] = {}
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=_pool_context()) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=pool_context()) as pool:
         futures = {pool.submit(run_job, job, config, start): i for i, job in enumerate(jobs)}
         for fut in as_completed(futures):
             i = futures[fut]
@@ -175,15 +165,9 @@ def _local_pool(jobs, config, start, workers, done):
 
 
 def _dask(jobs, config, start, scheduler, done):
-    try:
-        import dask.config
-        from dask.distributed import Client, as_completed
-    except ImportError:
-        raise GcodetrajError("--scheduler needs Dask: pip install 'gcodetraj[dask]'") from None
-    try:  # how long to try: Dask's distributed.comm.timeouts.connect (30 s unless configured)
-        client = Client(scheduler, timeout=dask.config.get("distributed.comm.timeouts.connect"))
-    except (OSError, TimeoutError, ValueError) as e:
-        raise GcodetrajError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+    client = dask_client(scheduler)
+    from dask.distributed import as_completed
+
     out: dict[int, Outcome] = {}
     try:
         futures = [client.submit(run_job, job, config, tuple(start), pure=False) for job in jobs]
@@ -205,20 +189,22 @@ def run_batch(jobs: list[Job], config, start=(0.0, 0.0, 0.0), workers: int = 1, 
     """Run every job; returns the outcomes in the order of ``jobs``.
 
     ``workers`` 1 runs in this process (``progress(job)``, if given, is a context manager
-    yielding that program's ``tick(done, total)``, see gcodetraj/progress.py); more uses a process pool; ``scheduler`` (``tcp://host:port``)
-    sends the jobs to a Dask cluster whose workers see the same files at the same paths.
+    yielding that program's ``tick(done, total)``, see gcodetraj/progress.py); more uses a
+    process pool; ``scheduler`` (``tcp://host:port``) sends the jobs to a Dask cluster whose
+    workers see the same files at the same paths. With one program, the workers (or the
+    cluster) plan its runs between programmed stops instead (plan/split.py).
     ``done(outcome)`` is called as each program finishes.
     """
     done = done or (lambda outcome: None)
     prepare_outputs(jobs)
-    if scheduler:
+    if scheduler and len(jobs) > 1:
         return _dask(jobs, config, start, scheduler, done)
     if workers > 1 and len(jobs) > 1:
         return _local_pool(jobs, config, start, workers, done)
     outcomes = []
-    for job in jobs:
+    for job in jobs:  # one program with workers: its runs between stops go to them
         with progress(job) if progress else contextlib.nullcontext() as tick:
-            outcomes.append(run_job(job, config, start, tick))
+            outcomes.append(run_job(job, config, start, tick, workers, scheduler))
         done(outcomes[-1])
     return outcomes
 

@@ -99,9 +99,6 @@ class PlannerOptions(BaseModel):
     control_points: int = 12  # cubic B-spline control points per planned piece
     max_window: int = 12  # most pieces in one rolling-horizon window
     exact_spans: int | None = None  # exact/stop/grid modes: spans N per smooth piece (None: from the piece)
-    # Largest table compile builds: it is sampled and checked in memory, ~0.45 kB a row at peak
-    # (25 M rows: ~7 h of motion at 1 ms, ~11 GB). Past it compile refuses rather than run out.
-    max_rows: int = 25_000_000
 
     def tolerance_for(self, seg: Segment) -> float:
         """The path tolerance a segment is held to (mm), by the planner and the verifier alike:
@@ -151,13 +148,6 @@ class PlannerOptions(BaseModel):
                              f"{lo} <= exact_spans <= {hi}")
         if not lo <= v <= hi:
             raise ValueError(f"exact_spans = {v} is out of range: expected {lo} <= exact_spans <= {hi}")
-        return v
-
-    @field_validator("max_rows")
-    @classmethod
-    def _rows(cls, v):
-        if v < 2:
-            raise ValueError(f"max_rows = {v} is out of range: a table needs at least 2 rows")
         return v
 
     @field_validator("max_window")

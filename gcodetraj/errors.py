@@ -41,6 +41,9 @@ class _Located:
         self.message = message
         self.spot = spot
 
+    def __reduce__(self):  # keep the spot when sent between processes (--jobs, Dask)
+        return type(self), (self.message, self.spot)
+
     def __str__(self) -> str:
         return located(self.spot, self.kind, self.message)
 
@@ -93,6 +96,9 @@ class ProgramErrors(GcodetrajError):
     def __init__(self, errors: list[GcodetrajError]):
         super().__init__(f"{len(errors)} error(s)")
         self.errors = errors
+
+    def __reduce__(self):
+        return type(self), (self.errors,)
 
     def __str__(self) -> str:
         return "\n".join(str(e) for e in self.errors)

@@ -277,9 +277,15 @@ def test_cycle_and_loop_samples_pass_verify(cnc_samples, name):
     assert res.exit_code == 0, res.output
 
 
-def test_drill_table_fails_against_the_program_without_its_tool_lengths(cnc_samples):
+def test_drill_table_fails_against_the_program_without_its_tool_lengths(cnc_samples, tmp_path):
+    """verify reads the program with the tool table the table's header records; without that
+    record (and no --tool-table) the tool lengths are gone and the table fails."""
     table, _ = cnc_samples["drill"]
-    res = run("verify", SAMPLES / "drill.ngc", table, *LIMITS)
+    assert run("verify", SAMPLES / "drill.ngc", table, *LIMITS).exit_code == 0
+    unrecorded = tmp_path / "drill.csv"
+    unrecorded.write_text("".join(line for line in table.read_text().splitlines(True)
+                                  if not line.startswith("# tool_table:")))
+    res = run("verify", SAMPLES / "drill.ngc", unrecorded, *LIMITS)
     assert res.exit_code == 1 and "FAILED" in res.output
 
 

@@ -30,7 +30,8 @@ def test_sample_rows_and_values():
     traj = _traj()
     table = sample(traj, 0.001)
     assert table.t[0] == 0 and table.t[-1] == traj.duration
-    np.testing.assert_array_equal(table.t[:-1], np.arange(len(table) - 1) * 0.001)
+    # k * period as the decimal product: 0.009, never 0.009000000000000001
+    np.testing.assert_array_equal(table.t[:-1], [float(f"{k}e-3") for k in range(len(table) - 1)])
     assert 0 < table.t[-1] - table.t[-2] <= 0.001
     p, v, a, j = traj.at(table.t)
     for got, want in zip((table.p, table.v, table.a, table.j), (p, v, a, j)):

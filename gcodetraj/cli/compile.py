@@ -22,10 +22,16 @@ Outputs:
 \b
 Several programs run with --jobs N worker processes (1: in this process) or on a Dask
 cluster (--scheduler tcp://HOST:PORT; needs gcodetraj[dask], and workers that see the
-same files at the same paths). A failing program is reported and the others go on; a
-summary table (program, motion time, wall time, verdict) ends the run; exit code 1 if
-any failed. Tables are byte-identical whatever N or the scheduler (reports differ only in
-wall_time_s).
+same files at the same paths). One program with --jobs/--scheduler: its runs between
+programmed stops (M0 M1 M2 M6 G4 G61.1) are planned in parallel, same table bytes.
+A failing program is reported and the others go on; a summary table (program, motion
+time, wall time, verdict) ends the run; exit code 1 if any failed. Tables are
+byte-identical whatever N or the scheduler (reports differ only in wall_time_s).
+
+\b
+Any length: the table is sampled, checked and written in chunks. The output folder must
+exist (checked before planning), the file system must have room for the table (checked
+before writing); --dry-run prints motion time, rows and each format's size instead.
 
 \b
 --format halstreamer writes LinuxCNC halstreamer input: one line per servo period, the
@@ -68,10 +74,11 @@ def _columns(ctx, param, value):
                    "its tables fail verify).")
 @click.option("--spans", type=int, help="exact/stop/grid: knot spans N per smooth piece, 4..400 "
                                         "(default: [planner] exact_spans, else from the piece's length and turning).")
+@click.option("--dry-run", is_flag=True, help="Plan, then print motion time, rows and each format's size; write nothing.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no summary line (errors still print).")
 @reported
 def compile(programs, output, machine, vmax, amax, jmax, tol, start, block_delete, tool_table,
-            subroutine_path, period, fmt, columns, report_path, workers, scheduler, mode, spans, quiet):
+            subroutine_path, period, fmt, columns, report_path, workers, scheduler, mode, spans, dry_run, quiet):
     from gcodetraj.batch import BatchUsageError, plan_jobs, run_batch, summary_table
     from gcodetraj.progress import progress_bar, wanted
 
@@ -81,12 +88,12 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, block_delet
         raise click.UsageError("npz output cannot go to standard output; give -o FILE.npz")
     if columns is not None and fmt != "halstreamer":
         raise click.UsageError("--columns goes with --format halstreamer")
-    if scheduler and output == "-":
+    if scheduler and output == "-" and len(programs) > 1:
         raise click.UsageError("-o - (standard output) cannot be used with --scheduler")
     config = machine_config(machine, vmax, amax, jmax, tol, period, spans, block_delete, tool_table,
                             subroutine_path)
     try:
-        jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"), mode)
+        jobs = plan_jobs(list(programs), output, report_path, fmt, columns or ("x", "y", "z"), mode, machine, dry_run)
     except BatchUsageError as e:
         raise click.UsageError(str(e)) from None
     bar = wanted(quiet)
@@ -96,7 +103,7 @@ def compile(programs, output, machine, vmax, amax, jmax, tol, start, block_delet
         count = [0]
 
         def done(outcome):
-            if not (quiet and outcome.ok):  # -q: errors only
+            if dry_run or not (quiet and outcome.ok):  # -q: errors only (a dry run's sizes are its output)
                 click.echo(outcome.message, err=True)
             count[0] += 1
             if tick:

@@ -32,9 +32,15 @@ def parse_columns(text: str) -> tuple[str, ...]:
 
 def write_halstreamer(table: Table, path, columns=DEFAULT_COLUMNS) -> None:
     """Write ``table``'s ``columns`` to ``path`` atomically (``-``: standard output)."""
-    data = np.column_stack([getattr(table, COLUMNS[c][0])[:, COLUMNS[c][1]] for c in columns])
-    row = " ".join(["%s"] * len(columns)) + "\n"
     with atomic_write(path) as f:
-        for lo in range(0, len(data), CHUNK_ROWS):
-            part = data[lo:lo + CHUNK_ROWS]
-            f.write((row * len(part)) % tuple(format_numbers(part)))
+        write_halstreamer_rows(f, columns, table.p, table.v)
+
+
+def write_halstreamer_rows(f, columns, p, v) -> None:
+    """Rows of the chosen columns, in order; called once per chunk."""
+    cols = {"p": p, "v": v}
+    data = np.column_stack([cols[COLUMNS[c][0]][:, COLUMNS[c][1]] for c in columns])
+    row = " ".join(["%s"] * len(columns)) + "\n"
+    for lo in range(0, len(data), CHUNK_ROWS):
+        part = data[lo:lo + CHUNK_ROWS]
+        f.write((row * len(part)) % tuple(format_numbers(part)))

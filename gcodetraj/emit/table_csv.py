@@ -63,15 +63,25 @@ def _header_lines(meta: dict) -> list[str]:
 
 def write_csv(table: Table, path) -> None:
     """Write ``table`` to ``path`` atomically (``-``: standard output)."""
-    # Source lines are whole numbers, so they print as integers from the same float matrix.
-    numeric = np.column_stack([table.t, table.p, table.v, table.a, table.j, table.line])
-    row = ",".join(["%s"] * len(COLUMNS)) + "\n"
     with atomic_write(path) as f:
-        f.writelines(_header_lines(table.meta))
-        f.write(",".join(COLUMNS) + "\n")
-        for lo in range(0, len(table), CHUNK_ROWS):
-            part = numeric[lo:lo + CHUNK_ROWS]
-            f.write((row * len(part)) % tuple(format_numbers(part)))
+        start_csv(f, table.meta)
+        write_csv_rows(f, table.t, table.p, table.v, table.a, table.j, table.line)
+
+
+def start_csv(f, meta: dict) -> None:
+    """The header lines and the column row."""
+    f.writelines(_header_lines(meta))
+    f.write(",".join(COLUMNS) + "\n")
+
+
+def write_csv_rows(f, t, p, v, a, j, line) -> None:
+    """Rows of the table, in order; called once per chunk."""
+    # Source lines are whole numbers, so they print as integers from the same float matrix.
+    numeric = np.column_stack([t, p, v, a, j, line])
+    row = ",".join(["%s"] * len(COLUMNS)) + "\n"
+    for lo in range(0, len(numeric), CHUNK_ROWS):
+        part = numeric[lo:lo + CHUNK_ROWS]
+        f.write((row * len(part)) % tuple(format_numbers(part)))
 
 
 def read_csv(path) -> Table:

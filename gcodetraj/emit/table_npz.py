@@ -1,34 +1,80 @@
-"""Setpoint table as NPZ: the same columns as the CSV, float64 and int64, meta as JSON.
+"""Setpoint table as NPZ: one 1-D array per CSV column, under the CSV's column names
+(``t, x, y, z, vx, ..., jz`` float64, ``line`` int64), the header as JSON in ``meta`` and
+``format``. ``np.load`` reads it column by column (``np.load(f)["x"]``), never the whole file.
 
-Written through zipfile with a fixed timestamp, so equal tables give equal bytes.
+Written column by column as it is sampled: each column streams into its own temporary file,
+and the archive (stored, ZIP64, fixed timestamps, so equal tables give equal bytes) is put
+together from them when the table is complete.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import shutil
 import zipfile
 
 import numpy as np
 
-from gcodetraj.emit.atomic import atomic_write
+from gcodetraj.emit.atomic import atomic_write, resolve, temporary
 from gcodetraj.emit.sample import Table, TableFormatError
-from gcodetraj.emit.table_csv import FORMAT
+from gcodetraj.emit.table_csv import COLUMNS, FORMAT
 from gcodetraj.errors import SourceSpot
 
-ARRAYS = ("t", "p", "v", "a", "j", "line")
 FIXED_TIME = (1980, 1, 1, 0, 0, 0)
+FLOATS = COLUMNS[:-1]  # t, x, y, z, vx, ... jz
+HEADER_BYTES = 128  # an .npy header of a 1-D array (numpy pads it to 64 bytes)
+
+
+def npz_size(rows: int, meta: dict) -> int:
+    """The bytes of the archive, closely: members, their headers and the directory."""
+    members = len(COLUMNS) + 2
+    return rows * 8 * len(COLUMNS) + members * (HEADER_BYTES + 200) + len(json.dumps(meta)) + 2000
 
 
 def write_npz(table: Table, path) -> None:
-    """Write ``table`` to ``path`` atomically (``-``: standard output)."""
-    arrays = {name: getattr(table, name) for name in ARRAYS}
-    arrays["format"] = np.array(FORMAT)
-    arrays["meta"] = np.array(json.dumps(table.meta, sort_keys=True))
-    with atomic_write(path, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_STORED) as zf:
-        for name, arr in arrays.items():
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=FIXED_TIME)
-            with zf.open(info, "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.asarray(arr, order="C"), allow_pickle=False)
+    """Write ``table`` to ``path`` atomically."""
+    with npz_writer(path, table.meta) as write:
+        write(table.t, table.p, table.v, table.a, table.j, table.line)
+
+
+@contextlib.contextmanager
+def npz_writer(path, meta: dict):
+    """Yield ``write(t, p, v, a, j, line)`` for the rows chunk by chunk; the archive replaces
+    ``path`` when the block ends without an error, else nothing is left."""
+    real, _ = resolve(path)
+    with temporary(path, real, folder=True) as folder:
+        files = {name: open(os.path.join(folder, name), "wb") for name in COLUMNS}
+        rows = [0]
+
+        def write(t, p, v, a, j, line):
+            block = np.column_stack([t, p, v, a, j])
+            for k, name in enumerate(FLOATS):
+                files[name].write(np.ascontiguousarray(block[:, k]).tobytes())
+            files["line"].write(np.asarray(line, dtype="<i8").tobytes())
+            rows[0] += len(t)
+
+        try:
+            yield write
+        finally:
+            for f in files.values():
+                f.close()
+        with atomic_write(path, "wb") as out, zipfile.ZipFile(out, "w", zipfile.ZIP_STORED) as zf:
+            for name in COLUMNS:
+                dtype = "<i8" if name == "line" else "<f8"
+                with zf.open(_info(name), "w", force_zip64=True) as member:
+                    np.lib.format.write_array_header_1_0(
+                        member, {"descr": dtype, "fortran_order": False, "shape": (rows[0],)})
+                    with open(os.path.join(folder, name), "rb") as data:
+                        shutil.copyfileobj(data, member, 1 << 22)
+            for name, value in (("format", FORMAT), ("meta", json.dumps(meta, sort_keys=True))):
+                with zf.open(_info(name), "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.array(value), allow_pickle=False)
+
+
+def _info(name: str) -> zipfile.ZipInfo:
+    return zipfile.ZipInfo(f"{name}.npy", date_time=FIXED_TIME)
 
 
 def read_npz(path) -> Table:
@@ -41,11 +87,12 @@ def read_npz(path) -> Table:
         raise TableFormatError(f"cannot read the table: {e}", SourceSpot(name)) from None
     if str(found.get("format", "")) != FORMAT:
         raise TableFormatError(f"not a {FORMAT} table", SourceSpot(name))
-    missing = [k for k in (*ARRAYS, "meta") if k not in found]
+    missing = [k for k in (*COLUMNS, "meta") if k not in found]
     if missing:
         raise TableFormatError(f"the table lacks {missing}", SourceSpot(name))
     try:
         meta = json.loads(str(found["meta"]))
-        return Table(*(found[k] for k in ARRAYS), meta=meta)
+        xyz = [np.column_stack([found[c + axis] for axis in "xyz"]) for c in ("", "v", "a", "j")]
+        return Table(found["t"], *xyz, found["line"], meta=meta)
     except ValueError as e:
         raise TableFormatError(f"bad table contents: {e}", SourceSpot(name)) from None

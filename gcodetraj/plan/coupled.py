@@ -73,6 +73,7 @@ class CoupledStats(PlanStats):
     windows: int = 0
     lp_solves: int = 0
     nlp_solves: int = 0
+    runs: int = 0  # stretches between programmed stops, each planned alone
 
 
 def feed_can_bind(p: TubeChord, lim: Limits) -> bool:
@@ -281,43 +282,89 @@ def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[Chord
     return best
 
 
-def plan_coupled(program: Program, config: MachineConfig,
-                 progress: Progress | None = None) -> PlanResult:
+def plan_coupled(program: Program, config: MachineConfig, progress: Progress | None = None,
+                 map_runs=None) -> PlanResult:
     """Plan the whole program; every committed piece has passed the exact hull check.
 
-    ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
-    from rest to rest that exact mode runs faster is taken from exact mode (stretches.py)."""
-
+    The machine is at rest after every programmed stop, so each run of pieces between stops
+    (``stop_runs``) is planned alone by ``plan_run``, from rest to rest, and the runs are put
+    one after the other. ``map_runs(runs, config)``, if given, plans them elsewhere (a process
+    pool, a Dask cluster: plan/split.py) and returns their results in order; the trajectory is
+    the same bytes either way. Each run that exact mode plays faster is taken from exact mode
+    (stretches.py): without planning it coupled where exact mode clearly wins, else after.
+    ``progress(done_pieces, total_pieces)`` is called once per window (once per run with
+    ``map_runs``)."""
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
     stats = CoupledStats(pieces=len(pieces))
+    start = np.asarray(pieces[0].a if pieces else program.start, dtype=float)
+    out: list[TrajectoryPiece] = leading_dwells(program, start.copy())
+    spans = stop_runs(pieces)
+    runs = [Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file) for a, b in spans]
+    exact = ExactStretches(program, config, [(pieces[b - 1].marks[-1][1], pieces[b - 1].b) for _, b in spans])
     hz = _Horizon(pieces, config)
-    state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
-    if pieces:
-        state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    leading = leading_dwells(program, state.p)
-    out: list[TrajectoryPiece] = list(leading)
+    taken = {}  # run -> exact mode's pieces, not planned coupled
+    for n, (a, b) in enumerate(spans):
+        plan = exact.faster_than(n, EXACT_FIRST * float(hz.reference_durations(pieces[a:b], range(a, b), 0.0).sum()))
+        if plan is not None:
+            taken[n] = plan
+    todo = [run for n, run in enumerate(runs) if n not in taken]
+    planned = iter(map_runs(todo, config) if map_runs is not None else
+                   [plan_run(run, config, progress) for run in todo])
+    for n, run in enumerate(runs):
+        plan = taken.get(n)
+        if plan is None:
+            coupled, run_stats = next(planned)
+            stats.windows += run_stats.windows
+            stats.lp_solves += run_stats.lp_solves
+            plan = exact.faster_than(n, sum(p.duration for p in coupled))
+            if plan is None:
+                plan = coupled
+                stats.fallbacks += run_stats.fallbacks
+            else:
+                stats.fallbacks += exact.fallbacks[n]
+        else:
+            stats.fallbacks += exact.fallbacks[n]
+            if progress is not None and map_runs is None:
+                progress(run.first + len(run.pieces), run.total)
+        out += plan
+    stats.runs = len(runs)
+    stats.nlp_solves += exact.stats.nlp_solves
+    stats.wall_s = time.perf_counter() - t0
+    return PlanResult(Trajectory(out), stats)
+
+
+def stop_runs(pieces: list[TubeChord]) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of the pieces between programmed stops (each ends at rest)."""
+    ends = [k + 1 for k, p in enumerate(pieces) if p.stop_after]
+    if pieces and (not ends or ends[-1] != len(pieces)):
+        ends.append(len(pieces))
+    return list(zip([0] + ends[:-1], ends))
+
+
+@dataclass(frozen=True)
+class Run:
+    """Pieces from rest at ``start`` to rest; ``first`` is the index of its first piece in the
+    program's ``total`` (for progress), ``file`` the program (for messages)."""
+
+    pieces: list
+    start: np.ndarray
+    first: int
+    total: int
+    file: str
+
+
+def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
+    """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats)."""
+    pieces = run.pieces
+    stats = CoupledStats(pieces=len(pieces))
+    hz = _Horizon(pieces, config)
+    state = State(np.array(run.start, dtype=float), np.zeros(3), np.zeros(3))
+    out: list[TrajectoryPiece] = []
     tail: list[ChordSpline] = []
     tighten = _Tightener()
-    ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
-    exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
-    taken = {}  # first piece -> (stretch, its last piece, exact mode's pieces), not planned coupled
-    for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
-        ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
-        plan = exact.faster_than(n, EXACT_FIRST * ref)
-        if plan is not None:
-            taken[s] = (n, e, plan)
-    stretches: list[tuple[int, int]] = []  # out[first:end] of each stretch
     k = 0
     while k < len(pieces):
-        if k in taken:
-            _, e, plan = taken[k]
-            stretches.append((len(out), len(out) + len(plan)))
-            out.extend(plan)
-            state, tail, k = State(pieces[e].b.copy(), np.zeros(3), np.zeros(3)), [], e + 1
-            if progress is not None:
-                progress(k, len(pieces))
-            continue
         end = hz.window_end(k, len(tail))
         ks = range(k, end)
         win = pieces[k:end]
@@ -376,28 +423,15 @@ def plan_coupled(program: Program, config: MachineConfig,
         if not _exact_ok(head, win[0], hz.lim):
             line = win[0].marks[0][1]
             raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
-                                  SourceSpot(program.file, line))
+                                  SourceSpot(run.file, line))
         out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0])))
         state = _end_state(head)
         if win[0].stop_after:
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
             if win[0].dwell_after > 0:
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
-            stretches.append((stretches[-1][1] if stretches else len(leading), len(out)))
         tail = list(chosen[1:])
         k += 1
         if progress is not None:
-            progress(k, len(pieces))
-    played, done = [], 0
-    ahead = {n for n, _, _ in taken.values()}
-    for n, (first, end) in enumerate(stretches):
-        plan = None if n in ahead else exact.faster_than(n, sum(p.duration for p in out[first:end]))
-        if plan is not None:
-            played += out[done:first] + plan
-            done = end
-        if n in ahead or plan is not None:
-            stats.fallbacks.extend(exact.fallbacks[n])
-    out = played + out[done:]
-    stats.nlp_solves += exact.stats.nlp_solves
-    stats.wall_s = time.perf_counter() - t0
-    return PlanResult(Trajectory(out), stats)
+            progress(run.first + k, run.total)
+    return out, stats

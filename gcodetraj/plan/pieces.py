@@ -16,7 +16,7 @@ from functools import cached_property
 import numpy as np
 
 from gcodetraj.config import PlannerOptions
-from gcodetraj.geometry.base import Dwell, PathMode, Program, Segment, Stop
+from gcodetraj.geometry.base import Dwell, Event, PathMode, Program, Segment, Stop
 from gcodetraj.numerics import ZERO_LENGTH_MM
 
 # Share of the tolerance a chord may use for its own deviation; the rest is the tube.
@@ -185,8 +185,8 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
             pieces.extend(new)
             tols.extend([tol] * len(new))
             prev = item
-        elif isinstance(item, (Dwell, Stop)) and pieces:
-            pieces[-1].stop_after = True
+        elif (isinstance(item, (Dwell, Stop)) or (isinstance(item, Event) and item.code == "M6")) and pieces:
+            pieces[-1].stop_after = True  # a tool change stops the machine too
             pieces[-1].stop_line = item.line
             if isinstance(item, Dwell):
                 pieces[-1].dwell_after += item.seconds

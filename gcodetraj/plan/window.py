@@ -299,3 +299,9 @@ def start_points(state: State, duration: float, n: int) -> np.ndarray:
 def window_lp(ns: tuple[int, ...], feeds: tuple[bool, ...]) -> WindowLP:
     """The LP for a window shape, built once and reused."""
     return WindowLP(ns, feeds)
+
+
+def release_lps() -> None:
+    """Drop the cached window LPs (up to 512 of about 1 MB each) once a long plan is done, so
+    that its table's check and writing have the memory."""
+    window_lp.cache_clear()
