@@ -8,7 +8,10 @@
 - day: a generated 20-hour program (cuts with hour-long dwells between them) to npz;
 - jobs: the sample parts joined by M6 tool changes, --jobs 1 against --jobs 2 (ratio, and the
   two tables compared byte for byte);
-- check: the dense check alone (DenseCheck.feed) on the day program's table, rows/s.
+- check: the dense check alone (DenseCheck.feed) on the day program's table, rows/s;
+- hour: a 1-hour program (cuts and dwells, 3.6 M rows) to npz with this tree and, if the
+  environment names one in GCODETRAJ_BEFORE (a checkout of an older commit), with that tree
+  too, in the same run: peak memory and wall time before and after.
 
 Each compile runs as its own child process; its peak resident memory is the child's
 ru_maxrss (os.wait4), its wall time the parent's clock.
@@ -30,11 +33,12 @@ CAM_LINES = 3000  # tiger's first lines for the check rate on moving rows
 PARTS = [REPO / "samples" / "pocket.ngc", REPO / "samples" / "tut.ngc", REPO / "samples" / "star.ngc"]
 
 
-def compile_child(*args) -> tuple[float, float, int]:
+def compile_child(*args, tree: Path = REPO) -> tuple[float, float, int]:
     """(wall s, peak RSS MB, exit code) of ``gcodetraj compile ARGS`` in a child process."""
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "PYTHONPATH": str(tree)}
     t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "gcodetraj", "compile", *map(str, args), "-q"], env=env)
+    # run from the tree: python -m puts the working folder first on the path, before PYTHONPATH
+    proc = subprocess.Popen([sys.executable, "-m", "gcodetraj", "compile", *map(str, args), "-q"], env=env, cwd=tree)
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     return time.perf_counter() - t0, usage.ru_maxrss / 1024, proc.returncode
@@ -115,6 +119,16 @@ def case_day(folder: Path) -> None:
     print(f"20-hour program -> npz: wall {wall:.0f} s, peak RSS {rss:.0f} MB (limit 1536), rc {rc}, {size:.2f} GB")
 
 
+def case_hour(folder: Path) -> None:
+    prog = day_program(folder, 1.0)
+    trees = [("after", REPO)] + ([("before", Path(os.environ["GCODETRAJ_BEFORE"]))]
+                                 if os.environ.get("GCODETRAJ_BEFORE") else [])
+    for name, tree in trees:
+        out = folder / f"hour_{name}.npz"
+        wall, rss, rc = compile_child(prog, "-o", out, tree=tree)
+        print(f"1-hour program -> npz, {name} ({tree.name}): wall {wall:.0f} s, peak RSS {rss:.0f} MB, rc {rc}")
+
+
 def case_jobs(folder: Path) -> None:
     prog = changes_program(folder)
     one, two = folder / "one.npz", folder / "two.npz"
@@ -158,7 +172,8 @@ def check_rate(prog: Path) -> None:
           f"{cpu:.1f} s CPU ({rows / cpu / 1e6:.2f} M rows/s), ok {ok}")
 
 
-CASES = {"tiger": case_tiger, "arrays": case_arrays, "day": case_day, "jobs": case_jobs, "check": case_check}
+CASES = {"tiger": case_tiger, "arrays": case_arrays, "day": case_day, "jobs": case_jobs, "check": case_check,
+         "hour": case_hour}
 
 if __name__ == "__main__":
     chosen = sys.argv[1:] or list(CASES)

@@ -48,7 +48,7 @@ def test_limit_blind_point_count_breaks_it(monkeypatch):
         scale = float(np.min(self.lim.vmax) * np.min(self.lim.amax) / np.min(self.lim.jmax))
         return int(np.clip(coupled.MIN_CONTROL + round(2 * p.length / scale), coupled.MIN_CONTROL, most))
     monkeypatch.setattr(coupled._Horizon, "points", old)
-    monkeypatch.setattr(stretches.ExactStretches, "faster_than", lambda self, i, time: None)
+    monkeypatch.setattr(stretches.ExactRun, "faster_than", lambda self, time: None)
     assert motion(square(10.0), (10.0, 10.0, 10.0)) > 1.2 * motion(square(10.0))
 
 

@@ -39,7 +39,7 @@ def test_coupled_is_not_slower_than_exact_on_the_samples(name, tol):
 
 def test_without_the_comparison_the_star_is_slower(monkeypatch):
     """The check can fail: coupled chords alone run the star's spline 2x slower at 0.01 mm."""
-    monkeypatch.setattr(stretches.ExactStretches, "faster_than", lambda self, i, time: None)
+    monkeypatch.setattr(stretches.ExactRun, "faster_than", lambda self, time: None)
     coupled = plan_coupled(load_program(str(SAMPLES / "star.ngc")), config(0.01)).trajectory.duration
     assert coupled > 1.5 * exact_time("star.ngc")
 

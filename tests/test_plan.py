@@ -101,7 +101,7 @@ def test_fallback_when_every_solve_fails(monkeypatch):
             return None
 
     monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds: Failing())
-    monkeypatch.setattr(coupled.ExactStretches, "faster_than", lambda self, n, time: None)  # the safe plan is kept
+    monkeypatch.setattr(coupled.ExactRun, "faster_than", lambda self, time: None)  # the safe plan is kept
     segs = polyline(ZIGZAG)
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
     # every window falls back but the last: it holds only the committed tail, nothing to solve

@@ -26,7 +26,7 @@ from gcodetraj.numerics import CHECK_SLACK
 from gcodetraj.plan import reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import TubeChord, build_pieces
-from gcodetraj.plan.stretches import ExactStretches
+from gcodetraj.plan.stretches import ExactRun, exact_runs
 from gcodetraj.plan.window import (
     ChordSpline,
     Geometry,
@@ -290,46 +290,25 @@ def plan_coupled(program: Program, config: MachineConfig, progress: Progress | N
     (``stop_runs``) is planned alone by ``plan_run``, from rest to rest, and the runs are put
     one after the other. ``map_runs(runs, config)``, if given, plans them elsewhere (a process
     pool, a Dask cluster: plan/split.py) and returns their results in order; the trajectory is
-    the same bytes either way. Each run that exact mode plays faster is taken from exact mode
-    (stretches.py): without planning it coupled where exact mode clearly wins, else after.
-    ``progress(done_pieces, total_pieces)`` is called once per window (once per run with
-    ``map_runs``)."""
+    the same bytes either way. ``progress(done_pieces, total_pieces)`` is called once per
+    window (once per run with ``map_runs``)."""
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
     stats = CoupledStats(pieces=len(pieces))
     start = np.asarray(pieces[0].a if pieces else program.start, dtype=float)
     out: list[TrajectoryPiece] = leading_dwells(program, start.copy())
     spans = stop_runs(pieces)
-    runs = [Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file) for a, b in spans]
-    exact = ExactStretches(program, config, [(pieces[b - 1].marks[-1][1], pieces[b - 1].b) for _, b in spans])
-    hz = _Horizon(pieces, config)
-    taken = {}  # run -> exact mode's pieces, not planned coupled
-    for n, (a, b) in enumerate(spans):
-        plan = exact.faster_than(n, EXACT_FIRST * float(hz.reference_durations(pieces[a:b], range(a, b), 0.0).sum()))
-        if plan is not None:
-            taken[n] = plan
-    todo = [run for n, run in enumerate(runs) if n not in taken]
-    planned = iter(map_runs(todo, config) if map_runs is not None else
-                   [plan_run(run, config, progress) for run in todo])
-    for n, run in enumerate(runs):
-        plan = taken.get(n)
-        if plan is None:
-            coupled, run_stats = next(planned)
-            stats.windows += run_stats.windows
-            stats.lp_solves += run_stats.lp_solves
-            plan = exact.faster_than(n, sum(p.duration for p in coupled))
-            if plan is None:
-                plan = coupled
-                stats.fallbacks += run_stats.fallbacks
-            else:
-                stats.fallbacks += exact.fallbacks[n]
-        else:
-            stats.fallbacks += exact.fallbacks[n]
-            if progress is not None and map_runs is None:
-                progress(run.first + len(run.pieces), run.total)
-        out += plan
+    exact = exact_runs(program, config, [(pieces[b - 1].marks[-1][1], pieces[b - 1].b) for _, b in spans])
+    runs = [Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file, ex)
+            for (a, b), ex in zip(spans, exact)]
+    results = map_runs(runs, config) if map_runs is not None else [plan_run(run, config, progress) for run in runs]
+    for planned, run_stats in results:
+        out += planned
+        stats.windows += run_stats.windows
+        stats.lp_solves += run_stats.lp_solves
+        stats.nlp_solves += run_stats.nlp_solves
+        stats.fallbacks += run_stats.fallbacks
     stats.runs = len(runs)
-    stats.nlp_solves += exact.stats.nlp_solves
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)
 
@@ -345,20 +324,44 @@ def stop_runs(pieces: list[TubeChord]) -> list[tuple[int, int]]:
 @dataclass(frozen=True)
 class Run:
     """Pieces from rest at ``start`` to rest; ``first`` is the index of its first piece in the
-    program's ``total`` (for progress), ``file`` the program (for messages)."""
+    program's ``total`` (for progress), ``file`` the program (for messages), ``exact`` exact
+    mode's plan of the same stretch (stretches.py)."""
 
     pieces: list
     start: np.ndarray
     first: int
     total: int
     file: str
+    exact: ExactRun
 
 
 def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
-    """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats)."""
+    """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats). Where exact
+    mode plays the run faster, its plan is taken: without planning coupled where it needs at
+    most EXACT_FIRST of the reference's time, else after (both keep every guarantee)."""
+    hz = _Horizon(run.pieces, config)
+    exact = run.exact
+    ref = float(hz.reference_durations(run.pieces, range(len(run.pieces)), 0.0).sum())
+    plan = exact.faster_than(EXACT_FIRST * ref)
+    if plan is not None:
+        stats = CoupledStats(pieces=len(run.pieces))
+        if progress is not None:
+            progress(run.first + len(run.pieces), run.total)
+    else:
+        coupled, stats = _rolling_horizon(run, hz, progress)
+        plan = exact.faster_than(sum(p.duration for p in coupled))
+    if plan is None:
+        plan = coupled  # with the rolling horizon's fallbacks
+    else:
+        stats.fallbacks = list(exact.stats.fallbacks)
+    stats.nlp_solves = exact.stats.nlp_solves
+    return plan, stats
+
+
+def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
+    """The coupled plan of one run -> (trajectory pieces, CoupledStats)."""
     pieces = run.pieces
     stats = CoupledStats(pieces=len(pieces))
-    hz = _Horizon(pieces, config)
     state = State(np.array(run.start, dtype=float), np.zeros(3), np.zeros(3))
     out: list[TrajectoryPiece] = []
     tail: list[ChordSpline] = []

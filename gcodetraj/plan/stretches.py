@@ -78,43 +78,46 @@ def chain_bound(chain: Chain, v: np.ndarray, a: np.ndarray, j: np.ndarray) -> fl
     return rest_to_rest_bound(length, speed, accel) + chain.dwell_after
 
 
-class ExactStretches:
-    """Exact mode's plans of the stretches that end at ``ends`` (source line of the last motion,
-    the point of rest), solved chain by chain on demand."""
+class ExactRun:
+    """Exact mode's plan of one stretch between rests (its chains, in order), solved chain by
+    chain on demand. Each stretch has its own cache of equal problems, so a stretch gets the
+    same plan whether it is planned alone (on a worker) or in a whole program."""
 
-    def __init__(self, program: Program, config: MachineConfig, ends: list[tuple[int, np.ndarray]]):
-        self.program, self.spans = program, config.planner.exact_spans
-        self.limits = config.limits.to_limits()
-        self.groups = _groups(smooth_chains(program), ends)
-        self.bounds = [[chain_bound(c, *self.limits) for c in group] for group in self.groups]
-        self.planned: list[dict[int, list]] = [{} for _ in self.groups]  # per stretch: chain -> its pieces
-        self.fallbacks: list[list] = [[] for _ in self.groups]  # exact mode's, per stretch
+    def __init__(self, chains: list[Chain], limits, spans: int | None, file: str):
+        self.chains, self.limits, self.spans, self.file = chains, limits, spans, file
+        self.bounds = [chain_bound(c, *limits) for c in chains]
+        self.planned: dict[int, list] = {}  # chain -> its pieces
         self.stats = ExactStats()
         self.solved: dict = {}  # exact mode's cache of equal problems
 
-    def faster_than(self, i: int, time: float) -> list | None:
-        """Exact mode's pieces of stretch i if they take less than ``time``, else None. The
+    def faster_than(self, time: float) -> list | None:
+        """Exact mode's pieces of the stretch if they take less than ``time``, else None. The
         chains with the largest bounds are solved first: their excess over the bound is the
         largest, so a stretch exact mode loses is given up after the fewest solves."""
-        group, bounds, planned = self.groups[i], self.bounds[i], self.planned[i]
-        order = sorted(range(len(group)), key=lambda c: -bounds[c])
+        chains, bounds, planned = self.chains, self.bounds, self.planned
+        order = sorted(range(len(chains)), key=lambda c: -bounds[c])
         left = sum(bounds[c] for c in order if c not in planned)
         total = sum(p.duration for c in planned for p in planned[c])
-        if not group or total + left >= time:
+        if not chains or total + left >= time:
             return None
         for c in order:
             if c in planned:
                 continue
-            before = len(self.stats.fallbacks)
             try:
-                planned[c] = plan_chain(group[c], self.limits, "hull", self.spans, self.stats, self.program.file,
-                                        self.solved)
+                planned[c] = plan_chain(chains[c], self.limits, "hull", self.spans, self.stats, self.file, self.solved)
             except (GcodetrajError, ValueError):  # no exact plan here (unbounded derivatives): coupled stays
-                self.groups[i] = []
+                self.chains = []
                 return None
-            self.fallbacks[i].extend(self.stats.fallbacks[before:])
             total += sum(p.duration for p in planned[c])
             left -= bounds[c]
             if total + left >= time:
                 return None
-        return [p for c in range(len(group)) for p in planned[c]]
+        return [p for c in range(len(chains)) for p in planned[c]]
+
+
+def exact_runs(program: Program, config: MachineConfig, ends: list[tuple[int, np.ndarray]]) -> list[ExactRun]:
+    """Exact mode's stretches ending at ``ends`` (source line of the last motion, the point of
+    rest); a stretch whose chains cannot be matched to its end has none (coupled stays)."""
+    limits = config.limits.to_limits()
+    return [ExactRun(group, limits, config.planner.exact_spans, program.file)
+            for group in _groups(smooth_chains(program), ends)]
