@@ -11,7 +11,8 @@
 - check: the dense check alone (DenseCheck.feed) on the day program's table, rows/s;
 - hour: a 1-hour program (cuts and dwells, 3.6 M rows) to npz with this tree and, if the
   environment names one in GCODETRAJ_BEFORE (a checkout of an older commit), with that tree
-  too, in the same run: peak memory and wall time before and after.
+  too, in the same run: peak memory and wall time before and after; then `gcodetraj verify`
+  of that table (and of a CSV of it) with both trees.
 
 Each compile runs as its own child process; its peak resident memory is the child's
 ru_maxrss (os.wait4), its wall time the parent's clock.
@@ -33,12 +34,15 @@ CAM_LINES = 3000  # tiger's first lines for the check rate on moving rows
 PARTS = [REPO / "samples" / "pocket.ngc", REPO / "samples" / "tut.ngc", REPO / "samples" / "star.ngc"]
 
 
-def compile_child(*args, tree: Path = REPO) -> tuple[float, float, int]:
-    """(wall s, peak RSS MB, exit code) of ``gcodetraj compile ARGS`` in a child process."""
+def compile_child(*args, tree: Path = REPO, command: str = "compile") -> tuple[float, float, int]:
+    """(wall s, peak RSS MB, exit code) of ``gcodetraj compile ARGS -q`` (or another command) in a
+    child process."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     t0 = time.perf_counter()
+    quiet = ["-q"] if command == "compile" else []
     # run from the tree: python -m puts the working folder first on the path, before PYTHONPATH
-    proc = subprocess.Popen([sys.executable, "-m", "gcodetraj", "compile", *map(str, args), "-q"], env=env, cwd=tree)
+    proc = subprocess.Popen([sys.executable, "-m", "gcodetraj", command, *map(str, args), *quiet], env=env, cwd=tree,
+                            stdout=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     return time.perf_counter() - t0, usage.ru_maxrss / 1024, proc.returncode
@@ -127,6 +131,12 @@ def case_hour(folder: Path) -> None:
         out = folder / f"hour_{name}.npz"
         wall, rss, rc = compile_child(prog, "-o", out, tree=tree)
         print(f"1-hour program -> npz, {name} ({tree.name}): wall {wall:.0f} s, peak RSS {rss:.0f} MB, rc {rc}")
+    csv = folder / "hour.csv"
+    compile_child(prog, "-o", csv)
+    for table in (folder / "hour_after.npz", csv):
+        for name, tree in trees:
+            wall, rss, rc = compile_child(prog, table, tree=tree, command="verify")
+            print(f"verify {table.suffix} of the 1-hour table, {name}: wall {wall:.0f} s, peak RSS {rss:.0f} MB, rc {rc}")
 
 
 def case_jobs(folder: Path) -> None:

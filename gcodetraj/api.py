@@ -297,18 +297,18 @@ def verify_program(program_path: str, table_path: str, config: MachineConfig | N
     ``config``, ``start`` or ``gcode_options`` (how the program is read: block delete, tool
     table, subroutine path) None: the ones the table's header records (else the defaults)."""
     from gcodetraj.config import load_machine
-    from gcodetraj.emit.read import read_table
+    from gcodetraj.emit.read import table_chunks
     from gcodetraj.gcode.load import load_program
-    from gcodetraj.verify import verify_table
+    from gcodetraj.verify import verify_chunks
 
-    table = read_table(table_path, program_path)
-    recorded, recorded_start = recorded_config(table.meta)
+    meta, chunks = table_chunks(table_path, program_path)
+    recorded, recorded_start = recorded_config(meta)
     recorded = recorded or load_machine(None)
     config = config or recorded
     start = start if start is not None else recorded_start or (0.0, 0.0, 0.0)
     program = load_program(program_path, start, gcode_options or recorded.gcode_options())
-    return verify_table(table, _checked_path(program, program_path, table), config.limits.to_limits(),
-                        config.planner.tolerance_for)
+    return verify_chunks(meta, chunks, _checked_path(program, program_path, meta), config.limits.to_limits(),
+                         config.planner.tolerance_for)
 
 
 def _require_pass(check, what: str, path: str) -> None:
@@ -384,17 +384,17 @@ def pareto_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0), *, f
     return ParetoRun(result, table, check, _pareto_report(path, config, result, table, check, curve.fit), curve.fit)
 
 
-def _checked_path(program: Program, program_path: str, table) -> Program:
+def _checked_path(program: Program, program_path: str, meta: dict) -> Program:
     """What a table is checked against: the program, or for a pareto table that follows its
     fitted curve (``path: fit`` in its header) that same curve, fitted again from the program."""
-    if table.meta.get("path") != "fit":
+    if meta.get("path") != "fit":
         return program
     from gcodetraj.plan.pareto_path import pareto_curve
 
     try:
-        n_fit = int(table.meta["fit_points"]) if table.meta.get("fit") == "approximate" else None
-        end_rest = str(table.meta.get("fit_end_rest")) == "True"
-        return pareto_curve(program, program_path, str(table.meta["fit"]), n_fit, end_rest).program
+        n_fit = int(meta["fit_points"]) if meta.get("fit") == "approximate" else None
+        end_rest = str(meta.get("fit_end_rest")) == "True"
+        return pareto_curve(program, program_path, str(meta["fit"]), n_fit, end_rest).program
     except (KeyError, ValueError):
         raise GcodetrajError("the table says it follows a fitted curve (path: fit) but its header lacks "
                              "fit, fit_points or fit_end_rest", SourceSpot(program_path)) from None
@@ -511,7 +511,7 @@ def simulate_program(program_path: str, table, config: MachineConfig, start=(0.0
     program = load_program(program_path, start, config.gcode_options())
     if not program.segments:
         raise GcodetrajError("the program has no motion to simulate", SourceSpot(program_path))
-    geometry = _checked_path(program, program_path, table)
+    geometry = _checked_path(program, program_path, table.meta)
     tol = tolerance if tolerance is not None else table.meta.get("tolerance_mm")
     planner_options = config.planner if tol is None else config.planner.model_copy(update={"tolerance": float(tol)})
     return simulate_table(geometry, table, config.drive, planner_options.tolerance_for, program_path,

@@ -169,13 +169,20 @@ class _Worst:
 def verify_table(table: Table, program: Program, limits, tolerance) -> VerifyResult:
     """Check ``table`` against ``program``; ``limits`` has per-axis vmax, amax, jmax (3,),
     ``tolerance(segment)`` gives each segment's path tolerance in mm."""
+    rows = (table.t, table.p, table.v, table.a, table.j, table.line)
+    return verify_chunks(table.meta, [rows], program, limits, tolerance)
+
+
+def verify_chunks(meta: dict, chunks, program: Program, limits, tolerance) -> VerifyResult:
+    """``verify_table`` for a table given as its header and its rows in chunks, in order."""
     try:
-        period = float(table.meta["period_s"])
+        period = float(meta["period_s"])
     except (KeyError, TypeError, ValueError):
         raise TableFormatError("the table does not state its period (period_s)",
-                               SourceSpot(str(table.meta.get("source", "table")))) from None
+                               SourceSpot(str(meta.get("source", "table")))) from None
     check = DenseCheck(program, limits, tolerance, period)
-    check.feed(table.t, table.p, table.v, table.a, table.j, table.line)
+    for chunk in chunks:
+        check.feed(*chunk)
     return check.result()
 
 

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gcodetraj.api import compile_program, compile_to
+from gcodetraj.api import compile_program, compile_to, write_outputs
 from gcodetraj.cli import main
 from gcodetraj.config import load_machine
 from gcodetraj.emit import stream
 from gcodetraj.emit.sample import sample_chunks
 from gcodetraj.emit.table_csv import COLUMNS, write_csv
 from gcodetraj.errors import GcodetrajError
-from gcodetraj.verify import DenseCheck
+from gcodetraj.verify import DenseCheck, verify_table
 
 REPO = Path(__file__).resolve().parents[1]
 # a corner at line 3 -> 4, a dwell at line 5, a tool change at line 7
@@ -394,3 +394,54 @@ def test_loops_and_pecks_checked_in_chunks(name):
         replay = type(t)(np.arange(len(back)) * step, t.p[back], t.v[back], t.a[back], t.j[back], t.line[back], t.meta)
         bad = _feed(type(result)(result.program, None, replay, None, {}), config, [n])
         assert not bad.ok and "order" in [c.name for c in bad.checks if not c.ok]
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_verify_reads_a_table_in_chunks(planned, tmp_path, suffix):
+    """verify reads the file chunk by chunk: the verdict equals the whole table's, whatever the
+    chunk size; the chunks join to the table read whole."""
+    from gcodetraj.emit.read import read_table, table_chunks
+    from gcodetraj.verify import verify_chunks
+
+    path, config, result = planned
+    out = tmp_path / f"part{suffix}"
+    write_outputs(result, str(out), suffix[1:], None)
+    whole = read_table(str(out))
+    limits, tol = config.limits.to_limits(), config.planner.tolerance_for
+    expected = verify_table(whole, result.program, limits, tol)
+    for rows in (1, 7, 1000, 10**6):
+        meta, chunks = table_chunks(str(out), str(path), rows)
+        assert meta == whole.meta
+        assert verify_chunks(meta, chunks, result.program, limits, tol).checks == expected.checks
+    meta, chunks = table_chunks(str(out), str(path), 999)
+    parts = list(chunks)
+    assert all(len(c[0]) == 999 for c in parts[:-1])
+    for k, col in enumerate((whole.t, whole.p, whole.v, whole.a, whole.j, whole.line)):
+        assert np.array_equal(np.concatenate([c[k] for c in parts]), col)
+
+
+def test_a_bad_row_in_a_later_chunk_names_its_line(planned, tmp_path):
+    from gcodetraj.emit.read import table_chunks
+    from gcodetraj.emit.sample import TableFormatError
+
+    path, config, result = planned
+    out = tmp_path / "part.csv"
+    write_outputs(result, str(out), "csv", None)
+    lines = out.read_text().splitlines(True)
+    bad = len(lines) - 5
+    lines[bad] = lines[bad].replace(",", ",x", 1)
+    out.write_text("".join(lines))
+    _, chunks = table_chunks(str(out), str(path), 100)
+    with pytest.raises(TableFormatError, match="not a number") as err:
+        list(chunks)
+    assert f":{bad + 1}:" in str(err.value)
+
+
+def test_a_truncated_npz_is_a_clean_error(planned, tmp_path):
+    path, config, result = planned
+    out = tmp_path / "part.npz"
+    write_outputs(result, str(out), "npz", None)
+    data = out.read_bytes()
+    out.write_bytes(data[: len(data) // 2])
+    run = CliRunner().invoke(main, ["verify", str(path), str(out)])
+    assert run.exit_code != 0 and "error" in run.output and "Traceback" not in run.output

@@ -16,6 +16,7 @@ numbers without ".0", negative zero as 0: lossless, locale-free and byte-for-byt
 from __future__ import annotations
 
 import io
+import itertools
 import math
 
 import numpy as np
@@ -92,15 +93,59 @@ def read_csv(path) -> Table:
     body = lines[row:]
     if not body:
         raise TableFormatError("the table has no rows", SourceSpot(name, row))
+    return Table(*_parse_rows(body, row, name), meta)
+
+
+def csv_chunks(path, rows: int) -> tuple[dict, object]:
+    """The header of a contract-v1 table, and an iterator of its rows ``rows`` at a time as
+    (t, p, v, a, j, line): a table of any length is read in bounded memory. Defects are a
+    TableFormatError naming the file and row (raised by the iterator for the rows)."""
+    name = str(path)
+    try:
+        f = open(path, encoding="utf-8", newline="")
+        head = []
+        for text in f:
+            head.append(text.rstrip("\r\n"))
+            if not text.startswith("#"):
+                break
+    except OSError as e:
+        raise TableFormatError(f"cannot read the table: {e.strerror}", SourceSpot(name)) from None
+    except UnicodeDecodeError:
+        raise TableFormatError("the table is not UTF-8 text", SourceSpot(name)) from None
+    try:
+        meta, first = _read_header(head, name)
+    except TableFormatError:
+        f.close()
+        raise
+    return meta, _csv_rows(f, name, first, rows)
+
+
+def _csv_rows(f, name: str, offset: int, rows: int):
+    with f:
+        seen = False
+        while True:
+            try:
+                body = [text.rstrip("\r\n") for text in itertools.islice(f, rows)]
+            except UnicodeDecodeError:
+                raise TableFormatError("the table is not UTF-8 text", SourceSpot(name)) from None
+            if not body:
+                if not seen:
+                    raise TableFormatError("the table has no rows", SourceSpot(name, offset))
+                return
+            seen = True
+            yield _parse_rows(body, offset, name)
+            offset += len(body)
+
+
+def _parse_rows(body: list[str], offset: int, name: str):
     try:
         data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2)
     except ValueError:
-        raise_bad_row(body, row, name)
+        raise_bad_row(body, offset, name)
     bad = ~np.all(np.isfinite(data), axis=1) | (data[:, -1] != np.trunc(data[:, -1]))
     if data.shape[1] != len(COLUMNS) or np.any(bad):
-        raise_bad_row(body, row, name)
-    cols = [data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:13]]
-    return Table(*cols, data[:, 13].astype(np.int64), meta)
+        raise_bad_row(body, offset, name)
+    return data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], data[:, 10:13], data[:, 13].astype(np.int64)
 
 
 def read_lines(path) -> list[str]:

@@ -77,6 +77,69 @@ def _info(name: str) -> zipfile.ZipInfo:
     return zipfile.ZipInfo(f"{name}.npy", date_time=FIXED_TIME)
 
 
+def npz_chunks(path, rows: int) -> tuple[dict, object]:
+    """The header of a table written by write_npz, and an iterator of its rows ``rows`` at a
+    time as (t, p, v, a, j, line), read member by member from the archive: any length in
+    bounded memory. Defects are a TableFormatError naming the file."""
+    name = str(path)
+    try:
+        zf = zipfile.ZipFile(path)
+        names = set(zf.namelist())
+        small = {key: np.load(zf.open(f"{key}.npy"), allow_pickle=False) for key in ("format", "meta")
+                 if f"{key}.npy" in names}
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as e:
+        raise TableFormatError(f"cannot read the table: {e}", SourceSpot(name)) from None
+    try:
+        if str(small.get("format", "")) != FORMAT:
+            raise TableFormatError(f"not a {FORMAT} table", SourceSpot(name))
+        missing = [k for k in (*COLUMNS, "meta") if f"{k}.npy" not in names]
+        if missing:
+            raise TableFormatError(f"the table lacks {missing}", SourceSpot(name))
+        try:
+            meta = json.loads(str(small["meta"]))
+            members = {key: _column(zf, key) for key in COLUMNS}
+        except (ValueError, OSError, zipfile.BadZipFile) as e:
+            raise TableFormatError(f"bad table contents: {e}", SourceSpot(name)) from None
+        if len({n for _, n in members.values()}) != 1:
+            raise TableFormatError("bad table contents: the columns differ in length", SourceSpot(name))
+    except TableFormatError:
+        zf.close()
+        raise
+    return meta, _npz_rows(zf, members, rows, name)
+
+
+def _column(zf: zipfile.ZipFile, key: str):
+    """An open member and its length, after its .npy header (a 1-D little-endian array)."""
+    member = zf.open(f"{key}.npy")
+    version = np.lib.format.read_magic(member)
+    read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+    shape, _, dtype = read(member)
+    if len(shape) != 1 or dtype != np.dtype("<i8" if key == "line" else "<f8"):
+        raise ValueError(f"{key} is not a 1-D {'int64' if key == 'line' else 'float64'} array")
+    return member, shape[0]
+
+
+def _npz_rows(zf, members, rows: int, name: str):
+    with zf:
+        total = next(iter(members.values()))[1]
+        for lo in range(0, total, rows):
+            count = min(rows, total - lo)
+            try:
+                col = {key: np.frombuffer(_read(m, 8 * count), "<i8" if key == "line" else "<f8")
+                       for key, (m, _) in members.items()}
+            except (OSError, EOFError, zipfile.BadZipFile) as e:
+                raise TableFormatError(f"cannot read the table: {e}", SourceSpot(name)) from None
+            xyz = [np.column_stack([col[c + axis] for axis in "xyz"]) for c in ("", "v", "a", "j")]
+            yield (col["t"], *xyz, col["line"])
+
+
+def _read(member, size: int) -> bytes:
+    data = member.read(size)
+    if len(data) != size:
+        raise EOFError("the archive ends early")
+    return data
+
+
 def read_npz(path) -> Table:
     """Read a table written by write_npz; any defect is a TableFormatError naming the file."""
     name = str(path)
