@@ -4,6 +4,7 @@ continue, subroutine calls with arguments). Every program ends with M2."""
 
 from __future__ import annotations
 
+import math
 import random
 
 DRILL_CYCLES = ("G81", "G82", "G83", "G73", "G85", "G89", "G86")
@@ -131,4 +132,62 @@ def comp_program(rng: random.Random) -> str:
             lines.append(f"G1 X{nx} Y{ny}")
         x, y = nx, ny
     lines += ["G40", "G1 X40 Y40", "M2"]
+    return "\n".join(lines) + "\n"
+
+
+def polar_program(rng: random.Random) -> str:
+    """Moves by @ (distance) and ^ (angle) in G90 and G91, mixed with X/Y moves, R arcs to
+    polar end points, drilling at polar positions (G90, and G91 with L repeats), in a work
+    system that is offset, rotated (G10 L2 R) and shifted by G92, in mm or inches."""
+    units = rng.choice(("G20", "G21"))
+    lines = [f"{units} G17 G90 {rng.choice(('G98', 'G99'))} F{rng.randint(5, 50)}",
+             f"G10 L2 P1 X{rng.randint(-3, 3)} Y{rng.randint(-3, 3)} R{rng.choice((0, 30, -45, 90))}",
+             f"G0 X{rng.randint(1, 5)} Y{rng.randint(1, 5)} Z1"]
+    if rng.random() < 0.3:
+        lines.append(f"G92 X{rng.randint(-2, 2)} Y{rng.randint(-2, 2)}")
+    lines.append("G0 X3 Y2")  # away from the origin, for the G91 moves
+    x, y = 3.0, 2.0
+    for _ in range(rng.randint(3, 10)):
+        kind = rng.random()
+        if kind < 0.15:
+            x, y = rng.randint(1, 6) * rng.choice((1, -1)), rng.randint(1, 6)
+            lines.append(f"G90 G1 X{x} Y{y}")
+            continue
+        incremental = rng.random() < 0.5
+        # a turn by whole circles or a stretch by 0 would move by rounding errors only
+        radius = rng.choice([n / 8 for n in range(-40, 41) if n])
+        angle = rng.choice([n * 5 for n in range(-71, 72) if n % 72])
+        words = rng.choice((("@", "^"), ("@",), ("^",)))
+        text = " ".join(f"{w}{radius if w == '@' else angle}" for w in words)
+        r0, t0 = math.hypot(x, y), math.atan2(y, x)
+        if incremental:
+            r1 = r0 + radius if "@" in words else r0
+            t1 = t0 + math.radians(angle) if "^" in words else t0
+        else:
+            r1 = radius if "@" in words else r0
+            t1 = math.radians(angle) if "^" in words else t0
+        nx, ny = r1 * math.cos(t1), r1 * math.sin(t1)
+        if math.hypot(nx, ny) < 0.5 or math.hypot(nx - x, ny - y) < 0.01:
+            continue  # G91 polar moves from the origin are an error; no moves by rounding
+        head = "G91" if incremental else "G90"
+        chord = math.hypot(nx - x, ny - y)
+        if kind < 0.4 and chord > 0.1:
+            arc_r = round(chord / 2 * rng.choice((1.2, 2, 4)), 4) * rng.choice((1, -1))
+            lines.append(f"{head} {rng.choice(('G2', 'G3'))} {text} R{arc_r}")
+        elif kind < 0.55:
+            repeats = rng.randint(1, 3) if incremental else 1
+            lines += [f"{head} G81 {text} Z-1 R0.5 L{repeats}", "G80", "G90 G0 Z1"]
+            if incremental:  # each repeat moves on by the polar words (gcode/polar.py)
+                for _ in range(repeats - 1):
+                    r1 = math.hypot(nx, ny) + (radius if "@" in words else 0.0)
+                    t1 = math.atan2(ny, nx) + (math.radians(angle) if "^" in words else 0.0)
+                    nx, ny = r1 * math.cos(t1), r1 * math.sin(t1)
+                if math.hypot(nx, ny) < 0.5:
+                    lines += ["G90 G0 X3 Y2"]
+                    nx, ny = 3.0, 2.0
+        else:
+            lines.append(f"{head} {rng.choice(('G0', 'G1'))} {text}"
+                         + (f" Z{rng.randint(-2, 2)}" if rng.random() < 0.3 else ""))
+        x, y = nx, ny
+    lines += ["G90", "M2"]
     return "\n".join(lines) + "\n"

@@ -103,8 +103,8 @@ def test_counts():
     print("\ncorpus:", len(PROGRAMS), "programs")
     for outcome, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
         print(f"  {n:3d}  {outcome}")
-    assert counts["ok"] >= 110
-    assert sum(n for k, n in counts.items() if k.startswith("unsupported")) == 4
+    assert counts["ok"] >= 111
+    assert sum(n for k, n in counts.items() if k.startswith("unsupported")) == 3
 
 
 @needs_corpus

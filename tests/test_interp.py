@@ -187,6 +187,58 @@ def test_spiral_within_tolerance_meets_the_programmed_end():
     assert arc.dr == pytest.approx(-0.02)
 
 
+# ---- polar coordinates (@ distance, ^ angle) ------------------------------------------------
+
+def test_polar_words_in_g90_are_about_the_origin_of_the_system():
+    got = ends("G10 L2 P1 X10 Y0\nG0 @2 ^90\nG0 @4\nG0 ^180\nG20 G0 @1 ^0")
+    assert np.allclose(got, [[10, 2, 0], [10, 4, 0], [6, 0, 0], [35.4, 0, 0]])
+
+
+def test_polar_words_in_g91_stretch_then_turn_the_current_vector():
+    got = ends("G0 X3 Y0\nG91 G0 @1\nG0 ^90\nG0 @-2 ^90 Z1")
+    assert np.allclose(got, [[3, 0, 0], [4, 0, 0], [0, 4, 0], [-2, 0, 1]])
+
+
+def test_repeated_polar_words_count_with_the_last_value():
+    assert np.allclose(ends("G0 @1 @2 ^0 ^90"), [[0, 2, 0]])
+
+
+def test_polar_arc_end_and_g91_cycle_repeats():
+    arc = segments("G0 X2 F1\nG3 ^90 R2")[1]
+    assert np.allclose(arc.end, [0, 2, 0]) and np.allclose(arc.center, [0, 0, 0])
+    holes = [s.end for s in segments("G0 X2 Z1 F1\nG91 G99 G81 ^90 R-0.5 Z-1 L3") if s.kind == "line"]
+    assert np.allclose(holes, [[0, 2, -0.5], [-2, 0, -0.5], [0, -2, -0.5]])
+
+
+@pytest.mark.parametrize("text, message, col", [
+    ("G18\nG1 @1 ^30 F1", "Cannot use polar coordinate except in G17 plane", 4),
+    ("G18\nG17 G1 @1 F1", "Cannot use polar coordinate except in G17 plane", 8),  # plane in force
+    ("G0 X1 Z1 F1\nG18 G81 @1 R1 Z0", "Cannot use polar coordinate except in G17 plane", 9),
+    ("G0 X1 F1\nG18 G2 @2 R1", "X and z words missing for arc in xz plane", 5),
+    ("G1 X1 @1 ^30 F1", "Cannot specify both polar coordinate and X word", 4),
+    ("G1 ^30 Y1 F1", "Cannot specify both polar coordinate and Y word", 8),
+    ("G1 @2 F1", "Must specify angle in polar coordinate if at the origin", 4),
+    ("G91 G1 @1 F1", "Incremental motion with polar coordinates is indeterminate when at the "
+                     "origin", 8),
+    ("G91 G1 ^10 F1", "G91 motion with polar coordinates is indeterminate when at the origin", 8),
+    ("G0 X1\nG91 G1 @-1 ^10 F1", "G91 motion with polar coordinates is indeterminate when at "
+                                "the origin", 8),
+    ("G92 @1", "Polar coordinates can only be used for motion", 1),
+    ("G10 L2 P1 @1", "Polar coordinates can only be used for motion", 11),
+    ("G52 @1", "All axes missing with g52 or g92", 1),
+    ("G28 @1", "Polar coordinates can only be used for motion", 5),
+    ("G53 G0 @1 ^3", "Cannot use polar coordinates with G53", 8),
+    ("@1", "Cannot use axis values without a g code that uses them", 1),
+    ("G80 @1", "Cannot use axis values with g80", 1),
+    ("G0 X1 F1\nG91 G81 R1 Z-1 ^10\nG80 G90 G0 X0 Y0\nG91 G81 R1 Z-1 ^10", "Incremental motion with "
+     "polar coordinates is indeterminate when at the origin", 5),
+])
+def test_polar_errors_have_linuxcnc_text_and_position(text, message, col):
+    e = error(text)
+    assert isinstance(e, GcodeSemanticError)
+    assert (e.message, e.spot.line, e.spot.col) == (message, text.count("\n") + 1, col)
+
+
 # ---- splines -------------------------------------------------------------------------------
 
 def test_g5_cubic_and_its_series_tangent():
@@ -282,7 +334,7 @@ def test_g80_next_to_another_motion_is_ignored():
     ("G38.2 Z-1 F1", "probing (G38.2)", 1),
     ("G33 Z-1 K1", "spindle-synchronised motion (G33)", 1),
     ("G0 X1 A5", "rotary/extra axis words (A)", 7),
-    ("G1 @1 ^30 F1", "polar coordinates (@)", 4),
+    ("F1\nG5 @1 ^30 I1 J0 P1 Q1", "polar coordinates with G5 splines", 4),
     ("M66 P1", "digital/analog I/O (M66)", 1),
     ("G7", "lathe diameter mode (G7)", 1),
     ("G76 P0.05 Z-1 I-0.07 J0.01 K0.04", "threading cycle (G76)", 1),

@@ -27,7 +27,7 @@ from gcodetraj.gcode.parse import parse_program
 
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
 from linuxcnc_cases import CORPUS, canon_moves, mismatches, options_for, without_zero_moves  # noqa: E402
-from program_gen import comp_program, cycle_program, oword_program  # noqa: E402
+from program_gen import comp_program, cycle_program, oword_program, polar_program  # noqa: E402
 
 RS274 = shutil.which("rs274")
 needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package linuxcnc-uspace) "
@@ -35,8 +35,7 @@ needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package
 # rs274's built-in tool table has non-zero lengths; programs without their own get zeros
 ZERO_TOOLS = "".join(f"T{t} P{t} Z0 D0\n" for t in range(100))
 # what we refuse and LinuxCNC runs: features not supported yet (rotary axes are out of scope)
-UNSUPPORTED_YET = ("rotary/extra axis words", "polar coordinates", "G6.2 NURBS",
-                   "in a rotated coordinate system")
+UNSUPPORTED_YET = ("rotary/extra axis words", "G6.2 NURBS", "in a rotated coordinate system")
 # known differences, and why
 KNOWN = {
     "linuxcnc/tests/interp/exists/test.ngc": "reads #99999 inside EXISTS[]; moves an A axis",
@@ -82,6 +81,33 @@ def test_random_canned_cycles_match_rs274(seed, tmp_path, zero_tools):
 def test_random_oword_nests_match_rs274(seed, tmp_path, zero_tools):
     text = oword_program(random.Random(1000 + seed), jumps=())
     assert _compare_text(text, tmp_path, zero_tools) == [], text
+
+
+@needs_rs274
+@pytest.mark.parametrize("seed", range(60))
+def test_random_polar_programs_match_rs274(seed, tmp_path, zero_tools):
+    text = polar_program(random.Random(3000 + seed))
+    assert _compare_text(text, tmp_path, zero_tools) == [], text
+
+
+# polar-coordinate errors rs274 2.9 words as the corpus's LinuxCNC does (2.9 has no G17-only rule)
+POLAR_ERRORS = ["G1 F1 X1 @1 ^30", "G1 F1 @2", "G91 G1 F1 @1", "G91 G1 F1 ^10", "G92 @1",
+                "G10 L2 P1 @1", "G52 @1", "G28 @1", "G53 G0 @1 ^3", "@1", "G80 @1",
+                "G0 X1 Y1\nG2 F1 @1 ^180 R1", "G0 X1 F1\nG91 G81 R1 Z-1 ^10\nG80 G90 G0 X0\nG81 ^10"]
+
+
+@needs_rs274
+@pytest.mark.parametrize("text", POLAR_ERRORS)
+def test_polar_errors_match_rs274(text, tmp_path, zero_tools):
+    program = tmp_path / "p.ngc"
+    program.write_text(text + "\nM2\n")
+    run = subprocess.run([RS274, "-g", "-t", str(zero_tools), str(program)], capture_output=True,
+                         text=True, timeout=60, stdin=subprocess.DEVNULL)
+    with pytest.raises(ProgramErrors) as info:
+        interpret(parse_program(text, str(program)), str(program))
+    first = info.value.errors[0]
+    assert run.returncode != 0 and first.message in run.stderr, f"{first}\n{run.stderr}"
+    assert first.spot.line == text.count("\n") + 1
 
 
 @needs_rs274

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from gcodetraj.gcode import codes as C
 from gcodetraj.gcode.modal import Block, BlockError
+from gcodetraj.gcode.polar import AT_ORIGIN_G91, cycle_xy, polar_col, polar_step
 from gcodetraj.geometry.base import Dwell, Event, PathControl, PathMode
 
 # program axis index of aa, bb, cc per plane, and their letters
@@ -58,6 +59,8 @@ def run_cycle(interp, b: Block, code: int, previous_mode: int | None) -> None:
     if repeats == 0:
         raise BlockError("Cannot do zero repeats of cycle", b.col("L"))
     plane = interp.plane
+    if b.polar and plane != "G17":  # a G18/G19 on the cycle's own line: LinuxCNC ignores them
+        raise BlockError("Cannot use polar coordinate except in G17 plane", polar_col(b))
     ia, ib, ic = CYCLE_AXES[plane]
     la, lb, lc = (AXIS_LETTERS[i] for i in (ia, ib, ic))
     if lc not in w and not same:
@@ -67,15 +70,19 @@ def run_cycle(interp, b: Block, code: int, previous_mode: int | None) -> None:
     if mem.initial_level is None:
         mem.initial_level = current[ic]
     old_cc = mem.initial_level
+    stretch, turn = b.value("@", 0.0), b.value("^", 0.0)  # polar words: G17 only
     if interp.incremental:
         da, db = b.value(la, 0.0), b.value(lb, 0.0)
         r = r_word + old_cc
         cc = r + depth_word
         aa, bb = current[ia], current[ib]
     else:
-        da = db = 0.0
+        da = db = stretch = turn = 0.0
         r, cc = r_word, depth_word
-        aa, bb = b.value(la, current[ia]), b.value(lb, current[ib])
+        if b.polar:
+            aa, bb = cycle_xy(b, current[ia], current[ib])
+        else:
+            aa, bb = b.value(la, current[ia]), b.value(lb, current[ib])
     if r < cc:
         raise BlockError(R_BELOW[plane], b.col("R"))
     p, q, ijk = _cycle_words(b, code, same, mem)
@@ -99,6 +106,10 @@ def run_cycle(interp, b: Block, code: int, previous_mode: int | None) -> None:
 
     for repeat in range(repeats):
         aa, bb = aa + da, bb + db
+        if stretch:  # each repeat moves the hole out and around the origin
+            aa, bb = polar_step(aa, bb, stretch, 0.0, AT_ORIGIN_G91, col)
+        if turn:
+            aa, bb = polar_step(aa, bb, 0.0, turn, AT_ORIGIN_G91, col)
         if repeat == 0 and current_cc > r:
             traverse(aa, bb, current_cc)
             traverse(aa, bb, r)

@@ -27,6 +27,7 @@ from gcodetraj.gcode.modal import Block, BlockError, unsupported
 from gcodetraj.gcode.offsets import Offsets
 from gcodetraj.gcode.options import GcodeOptions
 from gcodetraj.gcode.params import Parameters
+from gcodetraj.gcode.polar import check_polar, polar_col, polar_xy
 from gcodetraj.gcode.splines import NurbsBlock, bezier_control_points, nurbs_words
 from gcodetraj.gcode.tools import ToolTable
 from gcodetraj.geometry.arc import PLANE_AXES, Arc
@@ -172,6 +173,8 @@ class Interpreter:
             return
         block = self.read(raw)
         try:
+            if block.polar:
+                check_polar(block, self.plane)
             modal.decide_motion(block, self.motion_mode)
             modal.reject_unsupported(block, self.motion_mode)
             modal.check_g_codes(block, self.incremental)
@@ -191,7 +194,7 @@ class Interpreter:
         motion = g[C.GROUP_MOTION][0] if C.GROUP_MOTION in g else self.motion_mode
         if C.GROUP_MOTION in g:
             self.motion_mode = motion
-        if motion in (C.G_0, C.G_1, C.G_2, C.G_3) and \
+        if motion in (C.G_0, C.G_1, C.G_2, C.G_3) and not b.polar and \
                 g.get(C.GROUP_NON_MODAL, (None,))[0] not in modal.AXIS_COVETING:
             self.pos = self.target(b)
 
@@ -514,7 +517,9 @@ class Interpreter:
         """End point of a move in machine mm: G90/G91 in the current system, or G53."""
         w, s = b.words, self.scale
         off = self.offsets
-        if off.rotated and not machine:
+        if b.polar:
+            return self.polar_target(b, machine)
+        if off.rotated and not machine and ("X" in w or "Y" in w):  # else: Z only, unrotated
             p = list(off.to_program(self.pos))
             for i, a in enumerate("XYZ"):
                 if a in w:
@@ -534,6 +539,17 @@ class Interpreter:
         if "Z" in w:
             z = w["Z"][0] * s + o[2]
         return x, y, z
+
+    def polar_target(self, b: Block, machine: bool) -> tuple[float, float, float]:
+        """End point of a move given by @ and ^ (gcode/polar.py), in machine mm."""
+        if machine:
+            raise BlockError("Cannot use polar coordinates with G53", polar_col(b))
+        x, y, z = self.program_position()
+        x, y = polar_xy(b, x, y, self.incremental)
+        if "Z" in b.words:
+            z = z + b.words["Z"][0] if self.incremental else b.words["Z"][0]
+        s = self.scale
+        return self.offsets.to_machine((x * s, y * s, z * s))
 
     def rapid(self, line: int, end) -> None:
         start, self.pos = self.pos, end
@@ -560,6 +576,9 @@ class Interpreter:
         previous, self.motion_mode = self.motion_mode, code
         if self.inverse_time and code not in (C.G_0, C.G_80):
             self.check_inverse_time(b, code)
+        if b.polar and code in (C.G_5, C.G_5_1, C.G_5_2):
+            # LinuxCNC's spline moves read X and Y only: it ignores polar words there
+            raise unsupported(f"polar coordinates with {C.g_name(code)} splines", polar_col(b))
         if code in C.CANNED_CYCLES:
             run_cycle(self, b, code, previous)
             return
@@ -658,7 +677,7 @@ class Interpreter:
             for letter in (first, second):
                 if letter not in w and self.arc_absolute:
                     raise BlockError(f"{letter} word missing in absolute center arc", col)
-        elif not ("XYZ"[ia] in w or "XYZ"[ib] in w):
+        elif not ("XYZ"[ia] in w or "XYZ"[ib] in w or (b.polar and plane == "G17")):
             raise BlockError(ARC_AXES_MISSING[plane], col)
         if self.offsets.rotated and plane != "G17":
             raise unsupported(f"arcs in {plane} in a rotated coordinate system (G10 L2 R)", col)

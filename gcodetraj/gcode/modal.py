@@ -74,8 +74,8 @@ PROBES = (382, 383, 384, 385)
 # G codes whose block axis words belong to them rather than to a motion
 AXIS_COVETING = (100, 280, 300, 520, 920)
 # words this tool does not handle at all
-UNSUPPORTED_WORDS = {"@": "polar coordinates", "^": "polar coordinates", "E": "E words",
-                     "$": "spindle selection"}
+UNSUPPORTED_WORDS = {"E": "E words", "$": "spindle selection"}
+POLAR = "@^"  # polar distance and angle (gcode/polar.py)
 
 
 class BlockError(Exception):
@@ -104,6 +104,7 @@ class Block:
     motion: int | None = None  # the motion this block performs (rs274ngc's motion_to_be)
     unsupported: BlockError | None = None  # the first unsupported code or word read
     extra_axis: str | None = None  # an A B C U V W word, if any
+    polar: bool = False  # an @ or ^ word (polar coordinates)
 
     def has(self, letter: str) -> bool:
         return letter in self.words
@@ -164,6 +165,9 @@ def sort_words(block: Block, letter: str, value: float, col: int) -> None:
         block.m[group] = (code, col)
         if code in UNSUPPORTED_M and block.unsupported is None:
             block.unsupported = unsupported(f"{UNSUPPORTED_M[code]} (M{code})", col)
+    elif letter in POLAR:  # LinuxCNC takes the last of repeated polar words
+        block.words[letter] = (value, col)
+        block.polar = True
     else:
         if letter in block.words:
             raise BlockError(f"Multiple {letter.lower()} words on one line", col)
@@ -199,7 +203,8 @@ def decide_motion(block: Block, motion_mode: int | None) -> None:
     """Which motion the block performs, and the axis-word rules (enhance_block); a modal
     continuation of an unsupported motion is unsupported too."""
     words = block.words
-    has_axes = "X" in words or "Y" in words or "Z" in words or block.extra_axis is not None
+    axes = "X" in words or "Y" in words or "Z" in words or block.extra_axis is not None
+    has_axes = axes or block.polar
     mode0 = block.g.get(0, (None,))[0]
     covets = mode0 in AXIS_COVETING or (8 in block.g and block.g[8][0] == 431)  # G43.1
     mode1 = block.g.get(1)
@@ -208,7 +213,8 @@ def decide_motion(block: Block, motion_mode: int | None) -> None:
         if code == 800:
             if has_axes and not covets:
                 raise BlockError("Cannot use axis values with g80", col)
-            if not has_axes and mode0 in (520, 920):
+            _polar_not_with_g92(block, mode0)
+            if not axes and mode0 in (520, 920):
                 raise BlockError("All axes missing with g52 or g92", block.g_col(0))
         else:
             if covets:
@@ -219,18 +225,27 @@ def decide_motion(block: Block, motion_mode: int | None) -> None:
                 raise BlockError("All axes missing with motion code", col)
         block.motion = code
     elif covets:
-        if not has_axes and mode0 in (520, 920):
+        _polar_not_with_g92(block, mode0)
+        if not axes and mode0 in (520, 920):
             raise BlockError("All axes missing with g52 or g92", block.g_col(0))
     elif has_axes:
         if motion_mode is None or motion_mode == 800:
-            col = min(words[a][1] for a in AXES + OTHER_AXES if a in words)
+            col = min(words[a][1] for a in AXES + OTHER_AXES + POLAR if a in words)
             raise BlockError("Cannot use axis values without a g code that uses them", col)
         block.motion = motion_mode
     elif any(k in words for k in "IJK") and motion_mode in (20, 30):
         block.motion = motion_mode
+    if block.polar and block.motion is None:
+        raise BlockError("Polar coordinates can only be used for motion",
+                         min(words[w][1] for w in POLAR if w in words))
     feature = UNSUPPORTED_G.get(block.motion)
     if feature:
         raise unsupported(f"{feature} ({g_name(block.motion)})", block.g_col(1))
+
+
+def _polar_not_with_g92(block: Block, mode0: int | None) -> None:
+    if block.polar and mode0 == 920:
+        raise BlockError("Polar coordinates can only be used for motion", block.g_col(0))
 
 
 def check_g_codes(block: Block, distance_incremental: bool) -> None:
