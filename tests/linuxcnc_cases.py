@@ -14,6 +14,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from gcodetraj.gcode.options import GcodeOptions
 from gcodetraj.geometry.arc import PLANE_AXES
 from gcodetraj.geometry.base import Segment
@@ -71,7 +73,7 @@ class CanonMove:
     kind: str
     end: list[float]
     unit: float  # mm per program unit when the call was made
-    center: list[float] | None = None  # in-plane coordinates only (normal axis: nan)
+    center: list[float] | None = None  # on the normal axis: at the end point's level
     rotation: int | None = None
     plane: str = "G17"
 
@@ -117,8 +119,8 @@ def canon_moves(path: Path | str) -> list[CanonMove]:
                 ia, ib, n = PLANE_AXES[plane]
                 end, center = [0.0] * 3, [0.0] * 3
                 end[ia], end[ib], center[ia], center[ib], end[n] = v[0], v[1], v[2], v[3], v[5]
+                center[n] = v[5]  # ARC_FEED's centre lies at the end's level (emccanon.cc)
                 center = machine(center)
-                center[n] = math.nan
                 moves.append(CanonMove("arc", machine(end), unit, center, int(v[4]), plane))
             else:
                 moves.append(CanonMove(KINDS[name], machine(v[:3]), unit))
@@ -156,10 +158,12 @@ def mismatches(items, expected) -> list[str]:
         if max(abs(a - b) for a, b in zip(s.end, e.end)) > tol:
             out.append(f"{where}: end {s.end.tolist()}, LinuxCNC {e.end}")
         if e.kind == "arc":
-            ia, ib, _ = PLANE_AXES[e.plane]
             if s.plane != e.plane:
                 out.append(f"{where}: plane {s.plane}, LinuxCNC {e.plane}")
-            if max(abs(s.center[ia] - e.center[ia]), abs(s.center[ib] - e.center[ib])) > tol:
+            # the centres' offset across the arc's axis (in a rotated system the G18 and G19
+            # planes turn with it: compare in the arc's own plane)
+            offset = s.center - np.array(e.center)
+            if np.abs(offset - (offset @ s.normal) * s.normal).max() > tol:
                 out.append(f"{where}: centre {s.center.tolist()}, LinuxCNC {e.center}")
             if rotation_of(s.sweep) != e.rotation:
                 out.append(f"{where}: rotation {rotation_of(s.sweep)}, LinuxCNC {e.rotation}")

@@ -191,3 +191,49 @@ def polar_program(rng: random.Random) -> str:
         x, y = nx, ny
     lines += ["G90", "M2"]
     return "\n".join(lines) + "\n"
+
+
+def rotated_arc_program(rng: random.Random) -> str:
+    """G18 and G19 arcs (centre and radius format, helices, extra turns, G90/G91, G90.1 and
+    G91.1) in a coordinate system offset and rotated by G10 L2 R, in mm or inches."""
+    units = rng.choice(("G20", "G21"))
+    angle = rng.choice((30, -45, 60, 90, 137.5, -170))
+    lines = [f"{units} G90 G90.1 F{rng.randint(5, 50)}",
+             f"G10 L2 P1 X{rng.randint(-3, 3)} Y{rng.randint(-3, 3)} R{angle}",
+             f"G0 X{rng.randint(-3, 3)} Y{rng.randint(-3, 3)} Z{rng.randint(-3, 3)}"]
+    p = {"X": 0.0, "Y": 0.0, "Z": 0.0}  # program position, read back from the G0 above
+    for word in lines[-1].split()[1:]:
+        p[word[0]] = float(word[1:])
+    for _ in range(rng.randint(2, 8)):
+        plane = rng.choice(("G18", "G19"))
+        a, b, n = {"G18": ("Z", "X", "Y"), "G19": ("Y", "Z", "X")}[plane]
+        centre_words = {"G18": ("K", "I"), "G19": ("J", "K")}[plane]
+        radius = rng.randint(2, 12) / 4
+        start_angle = rng.uniform(-math.pi, math.pi)
+        ca = p[a] - radius * math.cos(start_angle)
+        cb = p[b] - radius * math.sin(start_angle)
+        end_angle = start_angle + rng.uniform(-3, 3)
+        end = {a: round(ca + radius * math.cos(end_angle), 4),
+               b: round(cb + radius * math.sin(end_angle), 4)}
+        if rng.random() < 0.3:
+            end[n] = p[n] + rng.randint(-4, 4) / 2  # a helix along the normal axis
+        code = rng.choice(("G2", "G3"))
+        incremental = rng.random() < 0.3
+        words = [f"{k}{round(v - p[k], 4) if incremental else v}" for k, v in end.items()]
+        chord = math.hypot(end[a] - p[a], end[b] - p[b])
+        if rng.random() < 0.3 and chord > 0.05:
+            words.append(f"R{round(chord / 2 * rng.choice((1.1, 2.0)), 4)}")
+        else:
+            relative = rng.random() < 0.5
+            words += [f"{centre_words[0]}{round(ca - p[a], 4) if relative else round(ca, 4)}",
+                      f"{centre_words[1]}{round(cb - p[b], 4) if relative else round(cb, 4)}"]
+            lines.append("G91.1" if relative else "G90.1")
+            if rng.random() < 0.2:
+                words.append("P2")
+        lines.append(f"{plane} {'G91' if incremental else 'G90'} {code} {' '.join(words)}")
+        p.update(end)
+        if rng.random() < 0.3:
+            lines.append(f"G90 G1 Y{p['Y'] + 1}")  # a straight move in the rotated system
+            p["Y"] += 1
+    lines += ["G90 G17", "M2"]
+    return "\n".join(lines) + "\n"

@@ -54,11 +54,8 @@ REJECTED = {
 }
 # LinuxCNC rejects these too, in other words than ours (syntax errors we word ourselves)
 REJECTED_IN_OUR_WORDS = {f"linuxcnc/tests/interp/bad/exists-{n}.ngc" for n in (1, 3, 5)}
-# programs we refuse that LinuxCNC runs, and why
-KNOWN_DIFFERENCES = {
-    "linuxcnc/tests/interp/exists/test.ngc": "reads #99999 inside EXISTS[], a number our parser "
-                                            "refuses (and moves an A axis)",
-}
+# programs we refuse that LinuxCNC runs (not for an unsupported feature), and why
+KNOWN_DIFFERENCES: dict[str, str] = {}
 
 OUTCOMES: dict[str, str] = {}
 
@@ -103,7 +100,8 @@ def test_counts():
     print("\ncorpus:", len(PROGRAMS), "programs")
     for outcome, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])):
         print(f"  {n:3d}  {outcome}")
-    assert counts["ok"] >= 111
+    assert counts["ok"] >= 112
+    # left: G6.2 NURBS, and A B C axis words (interp/exists sets A to EXISTS[#<b>], i.e. 0)
     assert sum(n for k, n in counts.items() if k.startswith("unsupported")) == 3
 
 

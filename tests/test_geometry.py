@@ -26,6 +26,15 @@ def arc(start, end, center, plane="G17", rotation=1):
     return Arc.from_rotation(start, end, center, plane, rotation, 1, 10.0, PC)
 
 
+def turned_arc(start, end, center, plane, rotation, turn):
+    """An arc of the G18/G19 plane of a system rotated by ``turn`` degrees (points given in
+    the unrotated frame)."""
+    c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
+    rot = lambda p: [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]  # noqa: E731
+    return Arc.from_rotation(rot(start), rot(end), rot(center), plane, rotation, 1, 10.0, PC,
+                             turn)
+
+
 def quarter_circle_nurbs():
     """Rational quadratic Bezier: exactly the unit quarter circle from (1,0) to (0,1)."""
     return Spline([[1, 0, 2], [1, 1, 2], [0, 1, 2]], 2, 1, 10.0, PC, weights=[1, math.sqrt(0.5), 1])
@@ -45,6 +54,8 @@ SEGMENTS = {
     "helix-g18": arc([1, 5, 0], [0, 7, 1], [0, 0, 0], "G18", 1),
     "helix-g19": arc([4, 1, 0], [2, 0, -1], [0, 0, 0], "G19", -1),
     "spiral-g17": arc([1, 0, 0], [-1.02, 0, 0.5], [0, 0, 0]),
+    "arc-g18-turned": turned_arc([2, 1, 0], [1, 1, 1], [1, 1, 0], "G18", -1, 30),
+    "helix-g19-turned": turned_arc([1, 4, 1], [3, 2, 0], [0, 0, 0], "G19", 2, -120),
     "bezier-cubic": Spline([[0, 0, 0], [1, 2, 0], [3, 2, 0], [4, 0, 0]], 3, 1, 10.0, PC),
     "bezier-quadratic": Spline([[0, 0, 1], [2, 3, 1], [4, 0, 1]], 2, 1, 10.0, PC),
     "nurbs-circle": quarter_circle_nurbs(),
@@ -102,7 +113,8 @@ def test_derivative_bounds_hold(name, interval):
     assert worst_ratio(seg, *interval, bounds) <= 1.0
 
 
-@pytest.mark.parametrize("name", ["arc-g17", "helix-g18", "helix-g19", "spiral-g17"])
+@pytest.mark.parametrize("name", ["arc-g17", "helix-g18", "helix-g19", "spiral-g17",
+                                  "arc-g18-turned"])
 def test_arc_bounds_are_tight(name):
     """The arc bounds are the exact maxima: 2 % less would already be violated."""
     seg = SEGMENTS[name]
@@ -227,6 +239,17 @@ def test_via_points_are_evenly_spaced_by_arc_length():
         cum = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
         idx = [np.argmin(np.linalg.norm(dense - p, axis=1)) for p in pts]
         assert np.diff(cum[idx]) == pytest.approx(np.full(8, seg.length / 8), rel=1e-4)
+
+
+def test_a_turned_arc_lies_in_its_turned_plane():
+    """G18 in a system rotated 30 degrees: the arc's plane holds Z and the turned X axis."""
+    seg = SEGMENTS["arc-g18-turned"]
+    normal = [-math.sin(math.radians(30)), math.cos(math.radians(30)), 0]
+    assert np.allclose(seg.normal, normal)
+    assert np.allclose((seg.at(U) - seg.center) @ seg.normal, 0.0, atol=1e-12)
+    assert np.allclose(np.linalg.norm(seg.at(U) - seg.center, axis=1), 1.0)
+    assert seg.sweep == pytest.approx(-0.5 * math.pi)  # G2 from Z+ (start) to X+ (end) about Y
+    assert seg.to_json()["normal"] == pytest.approx(normal)
 
 
 def test_full_circle_and_turns():

@@ -239,6 +239,15 @@ def test_polar_errors_have_linuxcnc_text_and_position(text, message, col):
     assert (e.message, e.spot.line, e.spot.col) == (message, text.count("\n") + 1, col)
 
 
+def test_a_g18_arc_in_a_rotated_system_turns_with_its_plane():
+    """R90 turns program X onto machine Y: the XZ arc lies in the machine's YZ plane."""
+    (arc,) = [s for s in segments("G10 L2 P1 X5 R90\nG0 X1 Y0 Z0\nG18 G2 X0 Z1 I-1 K0 F1")
+              if s.kind == "arc"]
+    h = math.sqrt(0.5)
+    assert np.allclose(arc.at([0.0, 0.5, 1.0]), [[5, 1, 0], [5, h, h], [5, 0, 1]])
+    assert np.allclose(arc.center, [5, 0, 0]) and np.allclose(arc.normal, [-1, 0, 0])
+
+
 # ---- splines -------------------------------------------------------------------------------
 
 def test_g5_cubic_and_its_series_tangent():

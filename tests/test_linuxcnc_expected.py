@@ -45,11 +45,10 @@ needs_corpus = pytest.mark.skipif(not TESTS.is_dir(), reason=f"shared corpus not
 UNSUPPORTED = {
     # rotary axes are out of scope (the issue leaves them out)
     "interp/unit-conversion": ("rotary/extra axis words (A)", 0),
+    "interp/exists": ("rotary/extra axis words (A)", 0),  # A EXISTS[#<b>]: A0 on its first move
 }
 # left out, and why
 LEFT_OUT = {
-    "interp/exists": "moves an A axis (rotary axes are out of scope) and reads #99999 inside "
-                     "EXISTS[], which our parser refuses as out of range",
     "interp/g84/g18/g99": "LinuxCNC's G84 outside G17 feeds along the wrong axes (X to the "
                           "hole depth); its test records that; we tap along Y as its G81 does "
                           "(test_g84_in_g18_taps_along_y)",
@@ -151,6 +150,20 @@ def test_unsupported_rejected_cleanly(name):
     reference = without_zero_moves(canon_moves(expected))[:matched]
     assert sum(isinstance(i, Segment) for i in items) == matched
     assert mismatches(items, reference) == []
+
+
+@needs_corpus
+def test_exists_matches_linuxcnc_but_for_its_a_word():
+    """interp/exists is refused only for its A word (A EXISTS[#<b>], which is A0 in every
+    call of LinuxCNC's output): without it, EXISTS[#99999] and EXISTS[##2] read as 0."""
+    program, expected = CASES["interp/exists"]
+    text = read_text(program)
+    traverses = re.findall(r"STRAIGHT_TRAVERSE\((.*)\)", expected.read_text())
+    assert "A EXISTS[#<b>]" in text and traverses
+    assert all(call.split(", ")[3:] == ["0.0000"] * 3 for call in traverses)  # A B C stay 0
+    items = interpret(parse_program(text.replace("A EXISTS[#<b>]", ""), str(program)),
+                      str(program)).items
+    assert mismatches(items, without_zero_moves(canon_moves(expected))) == []
 
 
 @needs_corpus

@@ -334,10 +334,12 @@ def test_too_long_line_is_one_clean_error():
         ("[EXISTS[#<name>] + EXISTS[#<nope>]]", 1.0),
         ("[EXISTS[#5601]]", 1.0),
         ("[EXISTS[#[#3 - 1]]]", 0.0),  # #0 does not exist
+        ("[EXISTS[#99999] + EXISTS[#0] + EXISTS[#-1] + EXISTS[#5602]]", 0.0),  # as LinuxCNC
+        ("[EXISTS[##4]]", 0.0),  # #4 = 99999
     ],
 )
 def test_expression_value(expression: str, expected: float):
-    params = {1: 2.0, 3: 1.0, "name": 5.0}
+    params = {1: 2.0, 3: 1.0, 4: 99999.0, "name": 5.0}
     assert value_of(f"X{expression}", params) == pytest.approx(expected, abs=1e-12)
 
 
@@ -365,6 +367,9 @@ def test_angles_are_degrees(func: str, arg: float, expected: float):
         ("#<nope>", 2, "named parameter #<nope> is not defined"),
         ("##2", 2, "parameter number must be an integer from 1 to 5601"),
         ("#[1.5]", 2, "a parameter number must be an integer"),
+        ("#99999", 2, "a parameter number must be an integer from 1 to 5601"),
+        ("[EXISTS[##99999]]", 11, "a parameter number must be an integer from 1 to 5601"),
+        ("[EXISTS[##5]]", 10, "a parameter number must be an integer (got 1.5)"),
     ],
 )
 def test_expression_error(expression: str, col: int, message: str):
@@ -374,7 +379,7 @@ def test_expression_error(expression: str, col: int, message: str):
         (error,) = parsed.errors
     else:
         with pytest.raises(GcodeSemanticError) as caught:
-            value_of(line, {2: 0.0})
+            value_of(line, {2: 0.0, 5: 1.5})
         error = caught.value
     assert error.message.startswith(message)
     assert error.spot == SourceSpot("t.ngc", 1, col, line)
@@ -502,8 +507,8 @@ def test_every_corpus_program_parses_without_errors():
     blocks = 0
     for path in programs:
         parsed = parse_program(read_program(path), path.name)
-        if path.parent.name in ("bad", "exists") and "exists" in path.name + path.parent.name:
-            continue  # LinuxCNC's EXISTS[] tests read numbers out of range (#99999)
+        if path.parent.name == "bad" and path.name.startswith("exists"):
+            continue  # LinuxCNC rejects these EXISTS[] tests (interp/bad)
         assert [str(e) for e in parsed.errors] == [], path
         blocks += len(parsed.blocks)
     assert blocks > 300_000

@@ -17,6 +17,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gcodetraj.errors import ProgramErrors, UnsupportedFeature
@@ -27,7 +28,13 @@ from gcodetraj.gcode.parse import parse_program
 
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
 from linuxcnc_cases import CORPUS, canon_moves, mismatches, options_for, without_zero_moves  # noqa: E402
-from program_gen import comp_program, cycle_program, oword_program, polar_program  # noqa: E402
+from program_gen import (  # noqa: E402
+    comp_program,
+    cycle_program,
+    oword_program,
+    polar_program,
+    rotated_arc_program,
+)
 
 RS274 = shutil.which("rs274")
 needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package linuxcnc-uspace) "
@@ -35,10 +42,9 @@ needs_rs274 = pytest.mark.skipif(RS274 is None, reason="rs274 (LinuxCNC, package
 # rs274's built-in tool table has non-zero lengths; programs without their own get zeros
 ZERO_TOOLS = "".join(f"T{t} P{t} Z0 D0\n" for t in range(100))
 # what we refuse and LinuxCNC runs: features not supported yet (rotary axes are out of scope)
-UNSUPPORTED_YET = ("rotary/extra axis words", "G6.2 NURBS", "in a rotated coordinate system")
+UNSUPPORTED_YET = ("rotary/extra axis words", "G6.2 NURBS")
 # known differences, and why
 KNOWN = {
-    "linuxcnc/tests/interp/exists/test.ngc": "reads #99999 inside EXISTS[]; moves an A axis",
     "linuxcnc/tests/interp/g84/g18/g99/g18-g99-g84.ngc": "LinuxCNC's G84 outside G17 feeds along "
                                                          "the wrong axes (see test_linuxcnc_expected)",
 }
@@ -88,6 +94,23 @@ def test_random_oword_nests_match_rs274(seed, tmp_path, zero_tools):
 def test_random_polar_programs_match_rs274(seed, tmp_path, zero_tools):
     text = polar_program(random.Random(3000 + seed))
     assert _compare_text(text, tmp_path, zero_tools) == [], text
+
+
+@needs_rs274
+@pytest.mark.parametrize("seed", range(40))
+def test_random_rotated_g18_g19_arcs_match_rs274(seed, tmp_path, zero_tools):
+    """rs274 prints arcs in program coordinates; canon_moves turns them with the system, as
+    LinuxCNC's canon turns the plane's axes. Between its ends each arc stays on its circle."""
+    text = rotated_arc_program(random.Random(4000 + seed))
+    assert _compare_text(text, tmp_path, zero_tools) == [], text
+    for arc in (s for s in interpret(parse_program(text, "p.ngc"), "p.ngc").segments
+                if s.kind == "arc"):
+        u = np.linspace(0.0, 1.0, 9)
+        offset = arc.at(u) - arc.center
+        across = offset - np.outer(offset @ arc.normal, arc.normal)
+        radius = np.linalg.norm(across, axis=1)
+        assert np.allclose(radius, np.linspace(radius[0], radius[-1], 9), atol=1e-9), text
+        assert np.allclose(arc.at([0.0, 1.0]), [arc.start, arc.end], atol=1e-9), text
 
 
 # polar-coordinate errors rs274 2.9 words as the corpus's LinuxCNC does (2.9 has no G17-only rule)

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 from gcodetraj.gcode.modal import BlockError
-from gcodetraj.geometry.arc import PLANE_AXES, Arc
+from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.line import Line
 
 SMALL = 0.05  # TOLERANCE_CONCAVE_CORNER, radians
@@ -401,8 +401,7 @@ class CutterComp:
         # an arc that ends where it starts is a full turn, as in LinuxCNC's ARC_FEED
         c = [0.0, 0.0, 0.0]
         ca, cb = self._lathe_origin(*q.center)
-        c[ia], c[ib], c[ic] = ca * s, cb * s, 0.0
-        center = list(interp.offsets.to_machine(c))
-        normal = PLANE_AXES[self.plane][2]
-        center[normal] = start[normal]
-        return Arc.from_rotation(start, end, center, self.plane, q.turn, q.line, q.feed, q.control)
+        c[ia], c[ib], c[ic] = ca * s, cb * s, 0.0  # the arc takes the start's normal coordinate
+        center = interp.offsets.to_machine(c)
+        return Arc.from_rotation(start, end, center, self.plane, q.turn, q.line, q.feed, q.control,
+                                 interp.offsets.plane_turn(self.plane))

@@ -178,7 +178,8 @@ class Atan(Expr):
 
 @dataclass(frozen=True)
 class Exists(Expr):
-    """``EXISTS[#<name>]``: 1 if the parameter is set (a number: if it is in range), else 0."""
+    """``EXISTS[#<name>]``: 1 if the parameter is set, else 0; ``EXISTS[#n]``: 1 if n is a
+    parameter number (1 to 5601), else 0, as LinuxCNC (n must be an integer)."""
 
     param: Parameter
 
@@ -187,8 +188,12 @@ class Exists(Expr):
         if isinstance(key, str):
             return float(key in params)
         if isinstance(key, Expr):
-            return float(parameter_index(key.evaluate(params)) is not None)
-        return 1.0  # a literal number was checked when read
+            number = key.evaluate(params)
+            if not math.isfinite(number) or abs(number - round(number)) > INTEGER_TOLERANCE:
+                raise GcodeSemanticError(f"a parameter number must be an integer (got "
+                                         f"{format_number(number)})", self.param.spot)
+            key = round(number)
+        return float(1 <= key <= MAX_PARAMETER)
 
     def __str__(self) -> str:
         return f"EXISTS[{self.param}]"

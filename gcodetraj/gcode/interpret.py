@@ -679,8 +679,6 @@ class Interpreter:
                     raise BlockError(f"{letter} word missing in absolute center arc", col)
         elif not ("XYZ"[ia] in w or "XYZ"[ib] in w or (b.polar and plane == "G17")):
             raise BlockError(ARC_AXES_MISSING[plane], col)
-        if self.offsets.rotated and plane != "G17":
-            raise unsupported(f"arcs in {plane} in a rotated coordinate system (G10 L2 R)", col)
         s, off = self.scale, self.offsets
         ps, pe = off.to_program(start), off.to_program(end)
         p_start = (ps[ia] / s, ps[ib] / s)
@@ -692,20 +690,20 @@ class Interpreter:
             c = ijk_center(plane, p_start, p_end, offset, self.arc_absolute, self.inch, col)
         center = list(ps)
         center[ia], center[ib] = c[0] * s, c[1] * s
-        center = list(off.to_machine(center))
-        center[PLANE_AXES[plane][2]] = start[PLANE_AXES[plane][2]]
+        center = off.to_machine(center)
         turns = round(b.value("P", 1.0))
         rotation = -turns if clockwise else turns
+        turn = off.plane_turn(plane)
         feed = self.feed / 60.0
         if self.inverse_time:  # the programmed arc's length over the time F gives
             feed = self.move_feed(b, Arc.from_rotation(start, end, center, plane, rotation,
-                                                       b.line, 1.0, self.control).length)
+                                                       b.line, 1.0, self.control, turn).length)
         if self.comp.active:
             p_end = [v / s for v in pe]
             self.comp.arc(clockwise, p_end, c, rotation, b.line, feed, self.control, col)
             return
         self.items.append(Arc.from_rotation(start, end, center, plane, rotation, b.line, feed,
-                                            self.control))
+                                            self.control, turn))
 
 
     def bezier(self, b: Block, start, end, quadratic: bool, col: int) -> None:

@@ -50,6 +50,11 @@ class Offsets:
         x, y = pos[0] - w[0] - t[0], pos[1] - w[1] - t[1]
         return (c * x + s * y - a[0], -s * x + c * y - a[1], pos[2] - w[2] - t[2] - a[2])
 
+    def plane_turn(self, plane: str) -> float:
+        """Degrees by which the axes of a G18 or G19 plane are turned about Z (an XY plane
+        turned about Z stays the XY plane)."""
+        return self.rotation[self.system] if self.rotated and plane != "G17" else 0.0
+
     def select(self, system: int) -> None:
         self.system = system
         self._update()

@@ -124,10 +124,15 @@ def parse_line(text: str, line: int, filename: str) -> RawBlock:
     except (UnexpectedCharacters, UnexpectedToken) as e:
         col, message = _explain(e, text)
     else:
+        builder = _BlockBuilder(filename, line, text)
         try:
-            return _BlockBuilder(filename, line, text).transform(tree)
+            block = builder.transform(tree)
         except VisitError as e:
             error = e.orig_exc
+        else:
+            if not builder.out_of_range:
+                return block
+            error = next(iter(builder.out_of_range.values()))
         raise error
     raise GcodeSyntaxError(message, SourceSpot(filename, line, col, text))
 
@@ -243,6 +248,8 @@ class _BlockBuilder(Transformer_NonRecursive):
         self.filename = filename
         self.line = line
         self.text = text
+        # #n with n out of range, by id of its Parameter: an error unless EXISTS[] tests it
+        self.out_of_range: dict[int, GcodeSyntaxError] = {}
 
     def _spot(self, token: Token) -> SourceSpot:
         return SourceSpot(self.filename, self.line, token.column, self.text)
@@ -327,6 +334,10 @@ class _BlockBuilder(Transformer_NonRecursive):
 
     def param(self, children) -> Parameter:
         hash_, key = children
+        if isinstance(key, float) and parameter_index(key) is None and key == round(key):
+            param = Parameter(int(key), self._spot(hash_))  # EXISTS[] gives 0 for it
+            self.out_of_range[id(param)] = self._index_error(hash_)
+            return param
         if isinstance(key, float):
             key = self._literal_index(hash_, key)
         return Parameter(key, self._spot(hash_))
@@ -341,15 +352,18 @@ class _BlockBuilder(Transformer_NonRecursive):
 
     def exists(self, children) -> Exists:
         _name, param = children
+        self.out_of_range.pop(id(param), None)
         return Exists(param)
 
     def _literal_index(self, hash_: Token, value: float) -> int:
         index = parameter_index(value)
         if index is None:
-            raise GcodeSyntaxError(
-                f"a parameter number must be an integer from 1 to {MAX_PARAMETER}",
-                self._spot(hash_))
+            raise self._index_error(hash_)
         return index
+
+    def _index_error(self, hash_: Token) -> GcodeSyntaxError:
+        return GcodeSyntaxError(f"a parameter number must be an integer from 1 to {MAX_PARAMETER}",
+                                self._spot(hash_))
 
 
 # ---------------------------------------------------------------------------- messages

@@ -8,6 +8,10 @@ each right-handed — the arc is
 with r(u) = r0 + (r1 - r0) u. A sweep > 0 turns counter-clockwise about +n (G3). r1 differs
 from r0 only by LinuxCNC's accepted centre-format radius error: like LinuxCNC's planner, the
 arc then spirals so that it still meets the programmed end point.
+
+A G18 or G19 arc in a coordinate system rotated by G10 L2 R lies in a plane turned about Z
+(LinuxCNC turns the plane's axes with the system): such an arc is built in the unturned
+frame and every point and derivative is turned back about Z by ``turn`` degrees.
 """
 
 from __future__ import annotations
@@ -66,16 +70,20 @@ def _derivative_coefficients(order: int, r: float, dr: float, w: float) -> tuple
 class Arc(Segment):
     kind = "arc"
     __slots__ = ("_p0", "_p1", "_c", "plane", "sweep", "line", "feed", "control",
-                 "_axes", "r0", "dr", "t0", "h", "_length")
+                 "_axes", "r0", "dr", "t0", "h", "_length", "_turn", "_start", "_end", "_center")
 
     def __init__(self, start, end, center, plane: str, sweep: float, line: int, feed: float,
-                 control: PathControl):
-        self._p0 = np.array(start, dtype=float)
-        self._p1 = np.array(end, dtype=float)
+                 control: PathControl, turn: float = 0.0):
+        # _p0, _p1, _c: in the unturned frame (the machine frame unless turn is set)
+        self._turn = (math.cos(math.radians(turn)), math.sin(math.radians(turn))) if turn else None
+        self._start = np.array(start, dtype=float)
+        self._end = np.array(end, dtype=float)
+        self._p0, self._p1 = self._unturned(self._start), self._unturned(self._end)
         ia, ib, n = self._axes = PLANE_AXES[plane]
-        c = np.array(center, dtype=float)
+        c = self._unturned(np.array(center, dtype=float))
         c[n] = self._p0[n]
         self._c = c
+        self._center = self._turned(c[None, :].copy())[0]
         self.plane = plane
         self.sweep = float(sweep)
         self.line = line
@@ -89,27 +97,45 @@ class Arc(Segment):
 
     @classmethod
     def from_rotation(cls, start, end, center, plane: str, rotation: int, line: int,
-                      feed: float, control: PathControl) -> "Arc":
-        sweep = sweep_from_rotation(start, end, center, plane, rotation)
-        return cls(start, end, center, plane, sweep, line, feed, control)
+                      feed: float, control: PathControl, turn: float = 0.0) -> "Arc":
+        arc = cls(start, end, center, plane, 0.0, line, feed, control, turn)
+        arc.sweep = sweep_from_rotation(arc._p0, arc._p1, arc._c, plane, rotation)
+        return arc
+
+    def _unturned(self, p: np.ndarray) -> np.ndarray:
+        """Points (the last axis x y z) in the unturned frame."""
+        if self._turn is None:
+            return p
+        c, s = self._turn
+        out = np.array(p, dtype=float)
+        out[..., 0], out[..., 1] = c * p[..., 0] + s * p[..., 1], c * p[..., 1] - s * p[..., 0]
+        return out
+
+    def _turned(self, out: np.ndarray) -> np.ndarray:
+        """Rows of points or derivatives (n x 3) of the unturned frame, turned back (in place)."""
+        if self._turn is not None:
+            c, s = self._turn
+            x, y = out[:, 0].copy(), out[:, 1].copy()
+            out[:, 0], out[:, 1] = c * x - s * y, s * x + c * y
+        return out
 
     @property
     def start(self) -> np.ndarray:
-        return self._p0
+        return self._start
 
     @property
     def end(self) -> np.ndarray:
-        return self._p1
+        return self._end
 
     @property
     def center(self) -> np.ndarray:
-        return self._c
+        return self._center
 
     @property
     def normal(self) -> np.ndarray:
-        out = np.zeros(3)
-        out[self._axes[2]] = 1.0
-        return out
+        out = np.zeros((1, 3))
+        out[0, self._axes[2]] = 1.0
+        return self._turned(out)[0]
 
     @property
     def radius(self) -> float:
@@ -127,13 +153,13 @@ class Arc(Segment):
             out[:, ia] = self._c[ia] + r * cos
             out[:, ib] = self._c[ib] + r * sin
             out[:, n] = self._p0[n] + self.h * u
-            return out
+            return self._turned(out)
         a, b = _derivative_coefficients(order, r, self.dr, w)
         out[:, ia] = a * cos - b * sin
         out[:, ib] = a * sin + b * cos
         if order == 1:
             out[:, n] = self.h
-        return out
+        return self._turned(out)
 
     @property
     def length(self) -> float:
@@ -152,7 +178,9 @@ class Arc(Segment):
 
         Each in-plane component is A cos t + B sin t with A, B linear in r; for fixed t it is
         largest at an end of r's range, and for fixed r the harmonic maximum over the
-        t-interval is exact.
+        t-interval is exact. In a turned plane X and Y mix an in-plane and the normal axis
+        of the unturned frame: |c x - s y| <= |c| max|x| + |s| max|y|, exact unless the arc
+        is a helix (then the normal part is nonzero for the first derivative only).
         """
         u0, u1 = np.asarray(u0, dtype=float), np.asarray(u1, dtype=float)
         ia, ib, n = self._axes
@@ -165,6 +193,10 @@ class Arc(Segment):
                 out[:, k - 1, ia] = np.maximum(out[:, k - 1, ia], _harmonic_max(a, -b, t_lo, t_hi) + amp)
                 out[:, k - 1, ib] = np.maximum(out[:, k - 1, ib], _harmonic_max(b, a, t_lo, t_hi) + amp)
         out[:, 0, n] = abs(self.h)
+        if self._turn is not None:
+            c, s = abs(self._turn[0]), abs(self._turn[1])
+            x, y = out[..., 0].copy(), out[..., 1].copy()
+            out[..., 0], out[..., 1] = c * x + s * y, s * x + c * y
         return out * (1.0 + _BOUND_MARGIN)
 
     def via_points(self, n: int) -> np.ndarray:
@@ -208,27 +240,28 @@ class Arc(Segment):
             count = max(33, math.ceil(abs(self.sweep) / (math.pi / 32)) + 1)
             return numeric.closest_distance(self, p, np.linspace(0.0, 1.0, count))
         ia, ib, n = self._axes
-        qa, qb, qn = p[:, ia] - self._c[ia], p[:, ib] - self._c[ib], p[:, n] - self._c[n]
+        local = self._unturned(p)
+        qa, qb, qn = local[:, ia] - self._c[ia], local[:, ib] - self._c[ib], local[:, n] - self._c[n]
         on_arc = np.hypot(np.hypot(qa, qb) - self.r0, qn)
         if abs(self.sweep) >= TWO_PI:
             return on_arc
         rel = ((np.arctan2(qb, qa) - self.t0) * math.copysign(1.0, self.sweep)) % TWO_PI
-        ends = np.minimum(np.linalg.norm(p - self._p0, axis=1),
-                          np.linalg.norm(p - self._p1, axis=1))
+        ends = np.minimum(np.linalg.norm(p - self._start, axis=1),
+                          np.linalg.norm(p - self._end, axis=1))
         return np.where(rel <= abs(self.sweep), on_arc, ends)
 
     def to_json(self) -> dict:
         return {
             "line": self.line,
             "kind": "arc",
-            "start": self._p0.tolist(),
-            "end": self._p1.tolist(),
-            "center": self._c.tolist(),
+            "start": self._start.tolist(),
+            "end": self._end.tolist(),
+            "center": self._center.tolist(),
             "normal": self.normal.tolist(),
             "sweep": self.sweep,
             "radius": self.r0,
         }
 
     def __repr__(self) -> str:
-        return (f"Arc({self.plane}, line {self.line}, {self._p0.tolist()} -> {self._p1.tolist()}, "
-                f"center {self._c.tolist()}, sweep {self.sweep:.6g})")
+        return (f"Arc({self.plane}, line {self.line}, {self._start.tolist()} -> {self._end.tolist()}, "
+                f"center {self._center.tolist()}, sweep {self.sweep:.6g})")
