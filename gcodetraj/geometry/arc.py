@@ -75,15 +75,19 @@ class Arc(Segment):
     def __init__(self, start, end, center, plane: str, sweep: float, line: int, feed: float,
                  control: PathControl, turn: float = 0.0):
         # _p0, _p1, _c: in the unturned frame (the machine frame unless turn is set)
-        self._turn = (math.cos(math.radians(turn)), math.sin(math.radians(turn))) if turn else None
         self._start = np.array(start, dtype=float)
         self._end = np.array(end, dtype=float)
-        self._p0, self._p1 = self._unturned(self._start), self._unturned(self._end)
+        c = np.array(center, dtype=float)
+        self._turn = None
+        if turn:
+            self._turn = (math.cos(math.radians(turn)), math.sin(math.radians(turn)))
+            self._p0, self._p1, c = (self._unturned(p) for p in (self._start, self._end, c))
+        else:
+            self._p0, self._p1 = self._start, self._end
         ia, ib, n = self._axes = PLANE_AXES[plane]
-        c = self._unturned(np.array(center, dtype=float))
         c[n] = self._p0[n]
         self._c = c
-        self._center = self._turned(c[None, :].copy())[0]
+        self._center = self._turned(c[None, :].copy())[0] if turn else c
         self.plane = plane
         self.sweep = float(sweep)
         self.line = line
@@ -99,7 +103,9 @@ class Arc(Segment):
     def from_rotation(cls, start, end, center, plane: str, rotation: int, line: int,
                       feed: float, control: PathControl, turn: float = 0.0) -> "Arc":
         arc = cls(start, end, center, plane, 0.0, line, feed, control, turn)
-        arc.sweep = sweep_from_rotation(arc._p0, arc._p1, arc._c, plane, rotation)
+        if turn:
+            start, end, center = arc._p0, arc._p1, arc._c
+        arc.sweep = sweep_from_rotation(start, end, center, plane, rotation)
         return arc
 
     def _unturned(self, p: np.ndarray) -> np.ndarray:
