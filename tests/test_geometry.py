@@ -30,9 +30,9 @@ def turned_arc(start, end, center, plane, rotation, turn):
     """An arc of the G18/G19 plane of a system rotated by ``turn`` degrees (points given in
     the unrotated frame)."""
     c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
-    rot = lambda p: [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]  # noqa: E731
-    return Arc.from_rotation(rot(start), rot(end), rot(center), plane, rotation, 1, 10.0, PC,
-                             turn)
+    start, end, center = ([c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]
+                          for p in (start, end, center))
+    return Arc.from_rotation(start, end, center, plane, rotation, 1, 10.0, PC, turn)
 
 
 def quarter_circle_nurbs():

@@ -15,6 +15,7 @@ from gcodetraj.gcode.interpret import interpret
 from gcodetraj.gcode.load import load_program
 from gcodetraj.gcode.options import GcodeOptions
 from gcodetraj.gcode.parse import parse_program
+from gcodetraj.gcode.polar import AT_ORIGIN_G91, TURN_AT_ORIGIN_G91
 from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Dwell, Event, PathMode, Segment, Stop
 from gcodetraj.geometry.line import Line
@@ -210,35 +211,6 @@ def test_polar_arc_end_and_g91_cycle_repeats():
     assert np.allclose(holes, [[0, 2, -0.5], [-2, 0, -0.5], [0, -2, -0.5]])
 
 
-@pytest.mark.parametrize("text, message, col", [
-    ("G18\nG1 @1 ^30 F1", "Cannot use polar coordinate except in G17 plane", 4),
-    ("G18\nG17 G1 @1 F1", "Cannot use polar coordinate except in G17 plane", 8),  # plane in force
-    ("G0 X1 Z1 F1\nG18 G81 @1 R1 Z0", "Cannot use polar coordinate except in G17 plane", 9),
-    ("G0 X1 F1\nG18 G2 @2 R1", "X and z words missing for arc in xz plane", 5),
-    ("G1 X1 @1 ^30 F1", "Cannot specify both polar coordinate and X word", 4),
-    ("G1 ^30 Y1 F1", "Cannot specify both polar coordinate and Y word", 8),
-    ("G1 @2 F1", "Must specify angle in polar coordinate if at the origin", 4),
-    ("G91 G1 @1 F1", "Incremental motion with polar coordinates is indeterminate when at the "
-                     "origin", 8),
-    ("G91 G1 ^10 F1", "G91 motion with polar coordinates is indeterminate when at the origin", 8),
-    ("G0 X1\nG91 G1 @-1 ^10 F1", "G91 motion with polar coordinates is indeterminate when at "
-                                "the origin", 8),
-    ("G92 @1", "Polar coordinates can only be used for motion", 1),
-    ("G10 L2 P1 @1", "Polar coordinates can only be used for motion", 11),
-    ("G52 @1", "All axes missing with g52 or g92", 1),
-    ("G28 @1", "Polar coordinates can only be used for motion", 5),
-    ("G53 G0 @1 ^3", "Cannot use polar coordinates with G53", 8),
-    ("@1", "Cannot use axis values without a g code that uses them", 1),
-    ("G80 @1", "Cannot use axis values with g80", 1),
-    ("G0 X1 F1\nG91 G81 R1 Z-1 ^10\nG80 G90 G0 X0 Y0\nG91 G81 R1 Z-1 ^10", "Incremental motion with "
-     "polar coordinates is indeterminate when at the origin", 5),
-])
-def test_polar_errors_have_linuxcnc_text_and_position(text, message, col):
-    e = error(text)
-    assert isinstance(e, GcodeSemanticError)
-    assert (e.message, e.spot.line, e.spot.col) == (message, text.count("\n") + 1, col)
-
-
 def test_a_g18_arc_in_a_rotated_system_turns_with_its_plane():
     """R90 turns program X onto machine Y: the XZ arc lies in the machine's YZ plane."""
     (arc,) = [s for s in segments("G10 L2 P1 X5 R90\nG0 X1 Y0 Z0\nG18 G2 X0 Z1 I-1 K0 F1")
@@ -326,6 +298,25 @@ def test_g5_2_errors():
     ("G53 G91 G0 X1", "Cannot use g53 incremental", 1, 1),
     ("G53 G2 X1 I1 F1", "Must use g0 or g1 with g53", 1, 1),
     ("G0 G92 X2", "Cannot use two g codes that both use axis values", 1, 1),
+    # polar coordinates (the G17-only rule uses the plane in force before the block)
+    ("G18\nG1 @1 ^30 F1", "Cannot use polar coordinate except in G17 plane", 2, 4),
+    ("G18\nG17 G1 @1 F1", "Cannot use polar coordinate except in G17 plane", 2, 8),
+    ("G0 X1 Z1 F1\nG18 G81 @1 R1 Z0", "Cannot use polar coordinate except in G17 plane", 2, 9),
+    ("G0 X1 F1\nG18 G2 @2 R1", "X and z words missing for arc in xz plane", 2, 5),
+    ("G1 X1 @1 ^30 F1", "Cannot specify both polar coordinate and X word", 1, 4),
+    ("G1 ^30 Y1 F1", "Cannot specify both polar coordinate and Y word", 1, 8),
+    ("G1 @2 F1", "Must specify angle in polar coordinate if at the origin", 1, 4),
+    ("G91 G1 @1 F1", AT_ORIGIN_G91, 1, 8),
+    ("G91 G1 ^10 F1", TURN_AT_ORIGIN_G91, 1, 8),
+    ("G0 X1\nG91 G1 @-1 ^10 F1", TURN_AT_ORIGIN_G91, 2, 8),
+    ("G92 @1", "Polar coordinates can only be used for motion", 1, 1),
+    ("G10 L2 P1 @1", "Polar coordinates can only be used for motion", 1, 11),
+    ("G52 @1", "All axes missing with g52 or g92", 1, 1),
+    ("G28 @1", "Polar coordinates can only be used for motion", 1, 5),
+    ("G53 G0 @1 ^3", "Cannot use polar coordinates with G53", 1, 8),
+    ("@1", "Cannot use axis values without a g code that uses them", 1, 1),
+    ("G80 @1", "Cannot use axis values with g80", 1, 1),
+    ("G0 X1 F1\nG91 G81 R1 Z-1 ^10\nG80 G90 G0 X0 Y0\nG91 G81 R1 Z-1 ^10", AT_ORIGIN_G91, 4, 5),
 ])
 def test_block_errors_have_linuxcnc_text_and_position(text, message, line, col):
     e = error(text)

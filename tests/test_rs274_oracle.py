@@ -125,7 +125,7 @@ def test_polar_errors_match_rs274(text, tmp_path, zero_tools):
     program = tmp_path / "p.ngc"
     program.write_text(text + "\nM2\n")
     run = subprocess.run([RS274, "-g", "-t", str(zero_tools), str(program)], capture_output=True,
-                         text=True, timeout=60, stdin=subprocess.DEVNULL)
+                         text=True, timeout=60, stdin=subprocess.DEVNULL, check=False)
     with pytest.raises(ProgramErrors) as info:
         interpret(parse_program(text, str(program)), str(program))
     first = info.value.errors[0]

@@ -15,6 +15,7 @@ import math
 from gcodetraj.gcode.modal import Block, BlockError
 
 AT_ORIGIN_G91 = "Incremental motion with polar coordinates is indeterminate when at the origin"
+TURN_AT_ORIGIN_G91 = "G91 motion with polar coordinates is indeterminate when at the origin"
 
 
 def polar_col(b: Block) -> int:
@@ -47,8 +48,7 @@ def polar_xy(b: Block, x: float, y: float, incremental: bool) -> tuple[float, fl
     if "@" in w:
         x, y = polar_step(x, y, w["@"][0], 0.0, AT_ORIGIN_G91, col)
     if "^" in w:
-        x, y = polar_step(x, y, 0.0, w["^"][0], "G91 motion with polar coordinates is "
-                          "indeterminate when at the origin", col)
+        x, y = polar_step(x, y, 0.0, w["^"][0], TURN_AT_ORIGIN_G91, col)
     return x, y
 
 
