@@ -44,6 +44,17 @@ def test_bad_bytes_are_clean_errors(tmp_path, content):
     assert "error:" in res.output and "Traceback" not in res.output
 
 
+def test_polar_and_exists_errors_name_their_place(tmp_path):
+    prog = tmp_path / "polar.nc"
+    prog.write_text("G1 F100 X1 @1\nG91 G0 @1\nG0 X EXISTS[##99999]\nM2\n")
+    res = run("check", prog)
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    for where in ("polar.nc:1:9: error: Cannot specify both polar coordinate and X word",
+                  "polar.nc:2:8: error: Incremental motion with polar coordinates is indeterminate",
+                  "polar.nc:3:14: error: a parameter number must be an integer from 1 to 5601"):
+        assert where in res.output, res.output
+
+
 def test_missing_file_is_a_clean_error(tmp_path):
     res = run("check", tmp_path / "nope.nc")
     assert res.exit_code == 1 and "nope.nc" in res.output and "error:" in res.output

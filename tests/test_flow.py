@@ -19,7 +19,13 @@ from gcodetraj.gcode.parse import parse_program
 from gcodetraj.gcode.tools import read_tool_table
 
 sys.path.insert(0, str(Path(__file__).parent))  # tests/ is not a package (importlib mode)
-from program_gen import comp_program, cycle_program, oword_program  # noqa: E402
+from program_gen import (  # noqa: E402
+    comp_program,
+    cycle_program,
+    oword_program,
+    polar_program,
+    rotated_arc_program,
+)
 
 
 def run(text: str, options=None, name="t.ngc"):
@@ -309,12 +315,16 @@ def test_g10_l1_and_l10_write_the_table():
     assert [m[2] for m in program.messages] == ["3.000000", "1.000000"]
 
 
-# ---- fuzzing: random nests and cycles, then mangled ----------------------------------------------
+# ---- fuzzing: random nests, cycles, polar moves and rotated arcs, then mangled -------------------
 
-@pytest.mark.parametrize("seed", range(90))
+GENERATORS = (lambda rng: oword_program(rng, depth=4), cycle_program, comp_program, polar_program,
+              rotated_arc_program)
+
+
+@pytest.mark.parametrize("seed", range(150))
 def test_random_programs_give_items_or_clean_errors(seed):
     rng = random.Random(seed)
-    text = (oword_program(rng, depth=4), cycle_program(rng), comp_program(rng))[seed % 3]
+    text = GENERATORS[seed % len(GENERATORS)](rng)
     lines = text.splitlines()
     for _ in range(rng.randint(0, 4)):  # delete, duplicate or swap lines
         i, j = rng.randrange(len(lines)), rng.randrange(len(lines))

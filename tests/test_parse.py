@@ -514,7 +514,7 @@ def test_every_corpus_program_parses_without_errors():
     assert blocks > 300_000
 
 
-_MUTATION_BYTES = b"()[]#<>=;%/NnOoXxGgEe0123456789.+-* \t\r\x00\xff\xc3"
+_MUTATION_BYTES = b"()[]#<>=;%/NnOoXxGgEe@^0123456789.+-* \t\r\x00\xff\xc3"
 
 
 def _mutate(line: bytes, rng: random.Random) -> bytes:
