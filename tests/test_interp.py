@@ -15,6 +15,7 @@ from gcodetraj.gcode.interpret import interpret
 from gcodetraj.gcode.load import load_program
 from gcodetraj.gcode.options import GcodeOptions
 from gcodetraj.gcode.parse import parse_program
+from gcodetraj.gcode.polar import AT_ORIGIN_G91, TURN_AT_ORIGIN_G91
 from gcodetraj.geometry.arc import Arc
 from gcodetraj.geometry.base import Dwell, Event, PathMode, Segment, Stop
 from gcodetraj.geometry.line import Line
@@ -187,6 +188,38 @@ def test_spiral_within_tolerance_meets_the_programmed_end():
     assert arc.dr == pytest.approx(-0.02)
 
 
+# ---- polar coordinates (@ distance, ^ angle) ------------------------------------------------
+
+def test_polar_words_in_g90_are_about_the_origin_of_the_system():
+    got = ends("G10 L2 P1 X10 Y0\nG0 @2 ^90\nG0 @4\nG0 ^180\nG20 G0 @1 ^0")
+    assert np.allclose(got, [[10, 2, 0], [10, 4, 0], [6, 0, 0], [35.4, 0, 0]])
+
+
+def test_polar_words_in_g91_stretch_then_turn_the_current_vector():
+    got = ends("G0 X3 Y0\nG91 G0 @1\nG0 ^90\nG0 @-2 ^90 Z1")
+    assert np.allclose(got, [[3, 0, 0], [4, 0, 0], [0, 4, 0], [-2, 0, 1]])
+
+
+def test_repeated_polar_words_count_with_the_last_value():
+    assert np.allclose(ends("G0 @1 @2 ^0 ^90"), [[0, 2, 0]])
+
+
+def test_polar_arc_end_and_g91_cycle_repeats():
+    arc = segments("G0 X2 F1\nG3 ^90 R2")[1]
+    assert np.allclose(arc.end, [0, 2, 0]) and np.allclose(arc.center, [0, 0, 0])
+    holes = [s.end for s in segments("G0 X2 Z1 F1\nG91 G99 G81 ^90 R-0.5 Z-1 L3") if s.kind == "line"]
+    assert np.allclose(holes, [[0, 2, -0.5], [-2, 0, -0.5], [0, -2, -0.5]])
+
+
+def test_a_g18_arc_in_a_rotated_system_turns_with_its_plane():
+    """R90 turns program X onto machine Y: the XZ arc lies in the machine's YZ plane."""
+    (arc,) = [s for s in segments("G10 L2 P1 X5 R90\nG0 X1 Y0 Z0\nG18 G2 X0 Z1 I-1 K0 F1")
+              if s.kind == "arc"]
+    h = math.sqrt(0.5)
+    assert np.allclose(arc.at([0.0, 0.5, 1.0]), [[5, 1, 0], [5, h, h], [5, 0, 1]])
+    assert np.allclose(arc.center, [5, 0, 0]) and np.allclose(arc.normal, [-1, 0, 0])
+
+
 # ---- splines -------------------------------------------------------------------------------
 
 def test_g5_cubic_and_its_series_tangent():
@@ -265,6 +298,25 @@ def test_g5_2_errors():
     ("G53 G91 G0 X1", "Cannot use g53 incremental", 1, 1),
     ("G53 G2 X1 I1 F1", "Must use g0 or g1 with g53", 1, 1),
     ("G0 G92 X2", "Cannot use two g codes that both use axis values", 1, 1),
+    # polar coordinates (the G17-only rule uses the plane in force before the block)
+    ("G18\nG1 @1 ^30 F1", "Cannot use polar coordinate except in G17 plane", 2, 4),
+    ("G18\nG17 G1 @1 F1", "Cannot use polar coordinate except in G17 plane", 2, 8),
+    ("G0 X1 Z1 F1\nG18 G81 @1 R1 Z0", "Cannot use polar coordinate except in G17 plane", 2, 9),
+    ("G0 X1 F1\nG18 G2 @2 R1", "X and z words missing for arc in xz plane", 2, 5),
+    ("G1 X1 @1 ^30 F1", "Cannot specify both polar coordinate and X word", 1, 4),
+    ("G1 ^30 Y1 F1", "Cannot specify both polar coordinate and Y word", 1, 8),
+    ("G1 @2 F1", "Must specify angle in polar coordinate if at the origin", 1, 4),
+    ("G91 G1 @1 F1", AT_ORIGIN_G91, 1, 8),
+    ("G91 G1 ^10 F1", TURN_AT_ORIGIN_G91, 1, 8),
+    ("G0 X1\nG91 G1 @-1 ^10 F1", TURN_AT_ORIGIN_G91, 2, 8),
+    ("G92 @1", "Polar coordinates can only be used for motion", 1, 1),
+    ("G10 L2 P1 @1", "Polar coordinates can only be used for motion", 1, 11),
+    ("G52 @1", "All axes missing with g52 or g92", 1, 1),
+    ("G28 @1", "Polar coordinates can only be used for motion", 1, 5),
+    ("G53 G0 @1 ^3", "Cannot use polar coordinates with G53", 1, 8),
+    ("@1", "Cannot use axis values without a g code that uses them", 1, 1),
+    ("G80 @1", "Cannot use axis values with g80", 1, 1),
+    ("G0 X1 F1\nG91 G81 R1 Z-1 ^10\nG80 G90 G0 X0 Y0\nG91 G81 R1 Z-1 ^10", AT_ORIGIN_G91, 4, 5),
 ])
 def test_block_errors_have_linuxcnc_text_and_position(text, message, line, col):
     e = error(text)
@@ -282,7 +334,7 @@ def test_g80_next_to_another_motion_is_ignored():
     ("G38.2 Z-1 F1", "probing (G38.2)", 1),
     ("G33 Z-1 K1", "spindle-synchronised motion (G33)", 1),
     ("G0 X1 A5", "rotary/extra axis words (A)", 7),
-    ("G1 @1 ^30 F1", "polar coordinates (@)", 4),
+    ("F1\nG5 @1 ^30 I1 J0 P1 Q1", "polar coordinates with G5 splines", 4),
     ("M66 P1", "digital/analog I/O (M66)", 1),
     ("G7", "lathe diameter mode (G7)", 1),
     ("G76 P0.05 Z-1 I-0.07 J0.01 K0.04", "threading cycle (G76)", 1),
