@@ -487,3 +487,11 @@ def test_interpret_fixture(source):
     expected = json.loads(REGEN.expected_path(source).read_text(encoding="utf-8"))
     got = json.loads(REGEN.dump(REGEN.STAGES["interpret"](source)))
     assert _close(got, expected), REGEN.dump(REGEN.STAGES["interpret"](source))
+
+
+def test_a_cycle_without_g98_or_g99_retracts_to_r():
+    """rs274ngc starts in G99 (rs274 2.9 prints the retract to R=1, not back to Z5)."""
+    retracts = [s.end[2] for s in segments("G0 Z5\nG81 X1 Y1 Z-1 R1 F100\nX2") if s.kind == "rapid"]
+    assert retracts[-1] == 1.0 and 5.0 not in retracts[2:]
+    with_g98 = [s.end[2] for s in segments("G0 Z5\nG98 G81 X1 Y1 Z-1 R1 F100\nX2") if s.kind == "rapid"]
+    assert with_g98[-1] == 5.0

@@ -68,7 +68,7 @@ class Interpreter:
         self.plane = "G17"
         self.incremental = False
         self.arc_absolute = False
-        self.retract_to_r = False  # G99 (True) or G98
+        self.retract_to_r = True  # G99 (True) or G98; G99 at start, as rs274ngc
         self.inverse_time = False  # G93: F is 1 / (minutes the move takes)
         self.feed = 0.0  # mm/min
         self.speed = 0.0  # S, rpm
