@@ -233,9 +233,9 @@ def test_g81_g98_g99_retract_levels():
 def test_g83_pecks_back_to_r_and_g73_breaks_chips():
     g83 = run("G0 Z5\nF100\nG83 Z-5 R1 Q2\nM2").segments
     zs = [round(float(s.end[2]), 6) for s in g83]
-    assert zs == [5, 1, -1, 1, -0.746, -3, 1, -2.746, -5, 5]
+    assert zs == [5, 1, -1, 1, -0.746, -3, 1, -2.746, -5, 1]  # G99 at start: back to R, as rs274
     g73 = run("G0 Z5\nF100\nG73 Z-3 R1 Q2\nM2").segments
-    assert [round(float(s.end[2]), 6) for s in g73] == [5, 1, -1, -0.746, -3, 5]
+    assert [round(float(s.end[2]), 6) for s in g73] == [5, 1, -1, -0.746, -3, 1]
 
 
 def test_g82_dwells_and_g84_reverses_the_spindle():
