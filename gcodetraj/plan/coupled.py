@@ -23,7 +23,7 @@ from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
 from gcodetraj.limits import Limits
 from gcodetraj.numerics import CHECK_SLACK
-from gcodetraj.plan import reference
+from gcodetraj.plan import compress, reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import TubeChord, build_pieces
 from gcodetraj.plan.stretches import ExactStretches
@@ -73,6 +73,7 @@ class CoupledStats(PlanStats):
     windows: int = 0
     lp_solves: int = 0
     nlp_solves: int = 0
+    compressed_runs: int = 0  # runs of tiny moves planned along a fitted curve (compress.py)
 
 
 def feed_can_bind(p: TubeChord, lim: Limits) -> bool:
@@ -289,8 +290,10 @@ def plan_coupled(program: Program, config: MachineConfig,
     from rest to rest that exact mode runs faster is taken from exact mode (stretches.py)."""
 
     t0 = time.perf_counter()
+    runs = compress.fitted_runs(program, config.planner)  # tiny-move runs, each planned along its fit
+    program = compress.with_rests(program, runs)
     pieces = build_pieces(program, config.planner)
-    stats = CoupledStats(pieces=len(pieces))
+    stats = CoupledStats(pieces=len(pieces), compressed_runs=len(runs))
     hz = _Horizon(pieces, config)
     state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
     if pieces:
@@ -302,7 +305,13 @@ def plan_coupled(program: Program, config: MachineConfig,
     ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
     exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
     taken = {}  # first piece -> (stretch, its last piece, exact mode's pieces), not planned coupled
+    fitted = {}  # first piece -> (its last piece, the plan along the run's fit)
     for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
+        if runs and runs[0].curve.line == pieces[s].marks[0][1] \
+                and np.linalg.norm(runs[0].curve.start - pieces[s].a) <= 1e-9:
+            fitted[s] = (e, compress.plan_run(runs.pop(0), hz.lim, config.planner.exact_spans, exact.stats,
+                                              program.file, exact.solved))
+            continue
         ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
         plan = exact.faster_than(n, EXACT_FIRST * ref)
         if plan is not None:
@@ -310,8 +319,8 @@ def plan_coupled(program: Program, config: MachineConfig,
     stretches: list[tuple[int, int]] = []  # out[first:end] of each stretch
     k = 0
     while k < len(pieces):
-        if k in taken:
-            _, e, plan = taken[k]
+        if k in taken or k in fitted:
+            e, plan = fitted[k] if k in fitted else taken[k][1:]
             stretches.append((len(out), len(out) + len(plan)))
             out.extend(plan)
             state, tail, k = State(pieces[e].b.copy(), np.zeros(3), np.zeros(3)), [], e + 1

@@ -57,6 +57,16 @@ def centripetal_params(points: np.ndarray) -> np.ndarray:
     return u
 
 
+def chord_params(points: np.ndarray) -> np.ndarray:
+    """u_i proportional to the polyline's length up to via-point i: for approximating dense,
+    nearly smooth via-points (CAM moves), where the least-squares residual at u_i should be a
+    distance across the path, not along it (centripetal parameters run ahead of short moves)."""
+    chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    u = np.concatenate([[0.0], np.cumsum(chord) / chord.sum()])
+    u[-1] = 1.0
+    return u
+
+
 def averaged_knots(params: np.ndarray, degree: int = DEGREE) -> np.ndarray:
     """(2.20): u_{j+p} = (1/p) sum_{i=j}^{j+p-1} params_i, j = 1 .. n - p - 1, clamped ends."""
     n, p = len(params), degree
@@ -76,8 +86,10 @@ def approximation_knots(params: np.ndarray, n_ctrl: int, degree: int = DEGREE) -
     return np.concatenate([np.zeros(p + 1), inner, np.ones(p + 1)])
 
 
-def fit_curve(points, method: str = "interpolate", n_ctrl: int | None = None, end_rest: bool = False) -> Fit:
-    """Control points and knots of the degree-5 B-spline through (or near) ``points`` (m, 3)."""
+def fit_curve(points, method: str = "interpolate", n_ctrl: int | None = None, end_rest: bool = False,
+              params: str = "centripetal") -> Fit:
+    """Control points and knots of the degree-5 B-spline through (or near) ``points`` (m, 3).
+    ``params``: "centripetal" (the thesis, erratum 1) or "chord" (chord_params)."""
     pts = np.asarray(points, float)
     p, rest = DEGREE, 3 if end_rest else 1  # control points fixed at each end
     if method not in METHODS:
@@ -87,6 +99,8 @@ def fit_curve(points, method: str = "interpolate", n_ctrl: int | None = None, en
         raise FitError(f"{m} via-points are too few for a degree-{p} fit: it needs at least {p + 1} "
                        f"(the start point and {p} G1 moves)")
     u = centripetal_params(pts)
+    if params == "chord":
+        u = chord_params(pts)
     if method == "interpolate":
         ext = np.concatenate([[0.0] * (rest - 1), u, [1.0] * (rest - 1)])
         knots = averaged_knots(ext, p)
@@ -103,8 +117,10 @@ def fit_curve(points, method: str = "interpolate", n_ctrl: int | None = None, en
     B = basis_matrix(knots, p, inner)
     rhs = pts[1:-1] - B[:, :rest] @ ctrl[:rest] - B[:, n - rest:] @ ctrl[n - rest:]
     A = B[:, rest:n - rest]
-    if np.linalg.matrix_rank(A) < A.shape[1]:
+    # square (interpolation) or least squares; its SVD also gives the rank (no second one)
+    solution, _, rank, _ = np.linalg.lstsq(A, rhs, rcond=None)
+    if rank < A.shape[1]:
         raise FitError(f"{n} control points give a singular fitting matrix (a knot span holds too few via-points): "
                        "use fewer control points, or interpolation")
-    ctrl[rest:n - rest] = np.linalg.lstsq(A, rhs, rcond=None)[0]  # square (interpolation) or least squares
+    ctrl[rest:n - rest] = solution
     return Fit(ctrl, knots, u)
