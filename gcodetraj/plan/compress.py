@@ -12,7 +12,6 @@ fitted_runs (find and fit), with_rests (the program the chord planner sees), pla
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -20,22 +19,60 @@ import numpy as np
 
 from gcodetraj.config import PlannerOptions
 from gcodetraj.geometry.base import PathMode, Program, Segment, Stop
+from gcodetraj.geometry.bezier import restrict_many
 from gcodetraj.geometry.spline import Spline
+from gcodetraj.numerics import ROUNDING
 from gcodetraj.plan.exact import plan_chain
 from gcodetraj.plan.exact_path import Chain, Sub
-from gcodetraj.spline.bspline import derivative_control_points
+from gcodetraj.spline.bspline import derivative_control_points, nonzero_basis
 from gcodetraj.spline.fit import DEGREE, Fit, FitError, fit_curve
 
 SHORT_MOVE = 1.0  # mm: the longest move a run takes (CAM surfacing moves are 0.05-0.3 mm)
 MIN_RUN = 24  # fewer moves are left to the chord windows: the rests at a run's ends cost more
 MAX_RUN = 1000  # moves fitted at once (the fit is a dense least-squares solve)
 FIT_SHARE = 0.8  # share of the tolerance the fit may use, everywhere along the run
+FINE = 4  # parts of each constraint interval the fitted curve's derivative bounds are taken on
 STEP_SHARE = 0.5  # sample spacing of the check, in shares of the fit's allowance (see check_fit)
 BLEND_SHARE = 0.5  # share of the fit's allowance a rounded vertex may take (see _corner)
 MAX_TURN = math.pi / 4  # a sharper turn always ends a run
-MOVES_PER_CTRL = (6, 4, 3, 2)  # approximation tries (via-points per control point), then interpolation
+MOVES_PER_CTRL = (4, 3, 2)  # approximation tries (via-points per control point), then interpolation
 ROUNDING_MM = 1e-9  # the fit's ends sit on the run's ends up to rounding
 REST_CODE = "rest"  # the Stop with_rests inserts (never written; only the chord planner sees it)
+
+
+class FittedCurve(Spline):
+    """The fitted curve of a run (a non-rational Spline). Exact mode asks for its derivative
+    bounds on every constraint interval at once; here they are taken in one vectorised pass,
+    each interval cut at the Bezier spans and into FINE equal parts. The hull of a restricted
+    Bezier piece shrinks onto the curve's own range as the part narrows, so finer parts give
+    tighter bounds, hence a faster plan (cam5000 at 0.01 mm: 26.7 s -> 24.8 s of motion)."""
+
+    def derivative_bounds_over(self, u0, u1) -> np.ndarray:
+        u0, u1 = np.asarray(u0, float), np.asarray(u1, float)
+        br, count = self._breaks, len(u0)
+        cut = np.linspace(0.0, 1.0, FINE + 1)
+        a = (u0[:, None] + (u1 - u0)[:, None] * cut[:-1]).ravel()
+        b = (u0[:, None] + (u1 - u0)[:, None] * cut[1:]).ravel()
+        owner = np.repeat(np.arange(count), FINE)
+        j0 = np.clip(np.searchsorted(br, a, side="right") - 1, 0, len(br) - 2)
+        j1 = np.maximum(np.clip(np.searchsorted(br, b, side="left") - 1, 0, len(br) - 2), j0)
+        spans = j1 - j0 + 1  # each part on every span it touches
+        part = np.repeat(np.arange(len(a)), spans)
+        j = j0[part] + np.arange(len(part)) - np.repeat(np.cumsum(spans) - spans, spans)
+        width = br[j + 1] - br[j]
+        t0 = np.clip((a[part] - br[j]) / width, 0.0, 1.0)
+        t1 = np.clip((b[part] - br[j]) / width, 0.0, 1.0)
+        keep = t1 > t0
+        part, j, width, t0, t1 = part[keep], j[keep], width[keep], t0[keep], t1[keep]
+        out, slack = np.zeros((count, 3, 3)), np.zeros((count, 3, 3))
+        for k in (1, 2, 3):  # equal weights: the hodographs' hulls, as Spline.derivative_bounds
+            hod = self._hodographs[k][j][..., :3] / width[:, None, None] ** k
+            np.maximum.at(out[:, k - 1], owner[part], np.abs(restrict_many(hod, t0, t1)).max(axis=1))
+            scale = np.abs(hod).max(axis=(1, 2))  # rounding of the de Casteljau steps
+            np.maximum.at(slack[:, k - 1], owner[part], np.repeat(1e-13 * scale[:, None], 3, axis=1))
+        # at() is one-sided at a knot: an end on an interior knot is evaluated on the span to its right
+        ends = np.abs(np.stack([np.stack(self._jet(u, 3)[1:], axis=1) for u in (u0, u1)]))
+        return np.maximum(out, ends.max(axis=0)) * (1.0 + ROUNDING) + slack
 
 
 @dataclass
@@ -45,7 +82,7 @@ class Run:
     first: int  # index in program.items of the first move
     last: int  # index of the last move
     moves: list[Segment]  # program.items[first:last + 1]
-    curve: Spline  # the fit
+    curve: FittedCurve  # the fit
     params: np.ndarray  # its via-points' parameters: move i is planned along [params[i], params[i + 1]]
     worst: float  # the check's worst ratio (<= 1)
 
@@ -125,8 +162,8 @@ def _to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points - a - t[:, None] * d, axis=1)
 
 
-def check_fit(fit: Fit, curve: Spline, starts: np.ndarray, ends: np.ndarray, allowance: float) -> float:
-    """The fit's (``curve``, the fit as a Spline) worst distance from the moves (starts[i] -> ends[i]) over ``allowance``; inf
+def check_fit(fit: Fit, starts: np.ndarray, ends: np.ndarray, allowance: float) -> float:
+    """The fit's worst distance from the moves (starts[i] -> ends[i]) over ``allowance``; inf
     where a move is not covered. At most 1 means, for the whole curve, not only samples:
 
     - every point of the curve between via-points i and i + 1 (move i's piece) is within the
@@ -148,7 +185,8 @@ def check_fit(fit: Fit, curve: Spline, starts: np.ndarray, ends: np.ndarray, all
     piece = np.repeat(np.arange(m), count)
     first = np.cumsum(count) - count
     frac = (np.arange(len(piece)) - first[piece]) / (count[piece] - 1)
-    pts = curve.at(u[piece] + frac * (u[piece + 1] - u[piece]))
+    first_basis, basis = nonzero_basis(fit.knots, DEGREE, u[piece] + frac * (u[piece + 1] - u[piece]))
+    pts = np.einsum("ij,ijk->ik", basis, fit.ctrl[first_basis[:, None] + np.arange(DEGREE + 1)])
     margin = step / 2
     near = np.full(len(pts), np.inf)
     for shift in (-1, 0, 1):
@@ -182,7 +220,7 @@ def check_fit(fit: Fit, curve: Spline, starts: np.ndarray, ends: np.ndarray, all
     return worst if covered.all() else math.inf
 
 
-def fit_run(moves: list[Segment], tol: float) -> tuple[Spline, np.ndarray, float] | None:
+def fit_run(moves: list[Segment], tol: float) -> tuple[FittedCurve, np.ndarray, float] | None:
     """The fitted curve of a run, its via-points' parameters and the check's ratio, or None if
     no fit passes: least squares with one control point per MOVES_PER_CTRL via-points (chord
     parameters: the residuals are then across the path), then interpolation."""
@@ -197,10 +235,9 @@ def fit_run(moves: list[Segment], tol: float) -> tuple[Spline, np.ndarray, float
             fit = fit_curve(via, method, n_ctrl, params="chord")
         except FitError:
             continue
-        curve = Spline(fit.ctrl, DEGREE, moves[0].line, moves[0].feed, moves[0].control, fit.knots)
-        worst = check_fit(fit, curve, starts, ends, allowance)
+        worst = check_fit(fit, starts, ends, allowance)
         if worst <= 1.0:
-            return curve, fit.params, worst
+            return FittedCurve(fit.ctrl, DEGREE, moves[0].line, moves[0].feed, moves[0].control, fit.knots), fit.params, worst
     return None
 
 
@@ -229,11 +266,9 @@ def with_rests(program: Program, runs: list[Run]) -> Program:
 
 
 def plan_run(run: Run, limits, spans, stats, file: str, solved: dict) -> list:
-    """The run from rest to rest along its fit: exact mode's plan of the fitted curve, one
-    sub-range per move carrying the move's line (a shallow copy shares the curve's arrays)."""
-    subs = []
-    for a, b, move in zip(run.params[:-1], run.params[1:], run.moves):
-        piece = copy.copy(run.curve)
-        piece.line = move.line
-        subs.append(Sub(piece, float(a), float(b)))
-    return plan_chain(Chain(subs, stop_line=run.moves[-1].line), limits, "hull", spans, stats, file, solved)
+    """The run from rest to rest along its fit: exact mode's plan of the fitted curve, each
+    row labelled with the move whose stretch of the curve, [params[i], params[i + 1]], it is on."""
+    plan = plan_chain(Chain([Sub(run.curve, 0.0, 1.0)], stop_line=run.moves[-1].line), limits, "hull", spans,
+                      stats, file, solved)
+    plan[0].line_marks = plan[0].marks_at(run.params[:-1], [m.line for m in run.moves])
+    return plan

@@ -119,12 +119,15 @@ class PathPiece:
         return np.stack([s0, s1 * wd, s2 * al + s1 * be, wd * (s3 * al + 3.0 * s2 * be + s1 * ga)])
 
     def _line_marks(self) -> tuple[tuple[float, int], ...]:
-        """(tau, line) where each sub-range of a new line begins; all breaks at once (a fitted
-        run of CAM moves has one sub per move: one by one they took most of its planning time)."""
-        lines = [s.seg.line for s in self.path.subs]
+        return self.marks_at(self.path.breaks[:-1], [s.seg.line for s in self.path.subs])
+
+    def marks_at(self, u, lines) -> tuple[tuple[float, int], ...]:
+        """(tau, line) from where the path parameter passes each u[i] (increasing, u[0] = 0)
+        on, in force while the line changes; all at once (a fitted run of CAM moves has
+        thousands: one by one they took most of its planning time)."""
         new = [i for i in range(1, len(lines)) if lines[i] != lines[i - 1]]
         if not new:
             return ((0.0, lines[0]),)
-        w = self.path.ease.inverse(self.path.breaks[new])
+        w = self.path.ease.inverse(np.asarray(u, dtype=float)[new])
         tau = np.minimum(np.maximum.accumulate(np.maximum(self.time_of_z(self.z_of_w(w)) / self.duration, 0.0)), 1.0)
         return ((0.0, lines[0]),) + tuple((float(t), lines[i]) for t, i in zip(tau, new))

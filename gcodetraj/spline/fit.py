@@ -24,6 +24,7 @@ from gcodetraj.spline.bspline import basis_matrix
 DEGREE = 5
 METHODS = ("interpolate", "approximate")
 REPEAT = 1e-6  # relative to the chain's length
+SINGULAR = 1e-12  # smallest Cholesky pivot of the normal equations, relative to the largest
 
 
 class FitError(ValueError):
@@ -117,10 +118,27 @@ def fit_curve(points, method: str = "interpolate", n_ctrl: int | None = None, en
     B = basis_matrix(knots, p, inner)
     rhs = pts[1:-1] - B[:, :rest] @ ctrl[:rest] - B[:, n - rest:] @ ctrl[n - rest:]
     A = B[:, rest:n - rest]
-    # square (interpolation) or least squares; its SVD also gives the rank (no second one)
+    ctrl[rest:n - rest] = _solve(A, rhs, n)
+    return Fit(ctrl, knots, u)
+
+
+def _solve(A: np.ndarray, rhs: np.ndarray, n: int) -> np.ndarray:
+    """The least-squares control points (square A: interpolation). An A with at least twice
+    as many rows as columns (one control point per two via-points or fewer) is solved by the
+    normal equations A^T A x = A^T b and Cholesky, O(m n^2) with a small constant: on a thousand
+    via-points the SVD took most of the fit's time. Where Cholesky fails or a pivot is tiny,
+    and for any other A, the SVD solve decides; a rank-deficient A (a knot span holding too few
+    via-points) is a FitError."""
+    if A.shape[0] >= 2 * A.shape[1]:
+        try:
+            low = np.linalg.cholesky(A.T @ A)
+            pivots = np.diag(low) ** 2
+            if pivots.min() > SINGULAR * pivots.max():
+                return np.linalg.solve(low.T, np.linalg.solve(low, A.T @ rhs))
+        except np.linalg.LinAlgError:
+            pass
     solution, _, rank, _ = np.linalg.lstsq(A, rhs, rcond=None)
     if rank < A.shape[1]:
         raise FitError(f"{n} control points give a singular fitting matrix (a knot span holds too few via-points): "
                        "use fewer control points, or interpolation")
-    ctrl[rest:n - rest] = solution
-    return Fit(ctrl, knots, u)
+    return solution
