@@ -29,10 +29,13 @@ from gcodetraj.spline.fit import DEGREE, Fit, FitError, fit_curve
 
 SHORT_MOVE = 1.0  # mm: the longest move a run takes (CAM surfacing moves are 0.05-0.3 mm)
 MIN_RUN = 24  # fewer moves are left to the chord windows: the rests at a run's ends cost more
+SPLITS = 2  # a run whose fit fails is cut in two this many times at most
 MAX_RUN = 1000  # moves fitted at once (the fit is a dense least-squares solve)
 FIT_SHARE = 0.8  # share of the tolerance the fit may use, everywhere along the run
 FINE = 4  # parts of each constraint interval the fitted curve's derivative bounds are taken on
 STEP_SHARE = 0.5  # sample spacing of the check, in shares of the fit's allowance (see check_fit)
+MAX_SAMPLES = 1_500_000  # curve samples of one check at most (~0.3 GB of work arrays)
+WIGGLE = 4.0  # a piece of the curve whose length bound exceeds this many times its move's is refused
 BLEND_SHARE = 0.5  # share of the fit's allowance a rounded vertex may take (see _corner)
 MAX_TURN = math.pi / 4  # a sharper turn always ends a run
 MOVES_PER_CTRL = (4, 3, 2)  # approximation tries (via-points per control point), then interpolation
@@ -176,12 +179,19 @@ def check_fit(fit: Fit, starts: np.ndarray, ends: np.ndarray, allowance: float) 
     The windows of neighbouring pieces make the matching monotone, move by move. The curve is
     sampled at most ``STEP_SHARE * allowance`` apart (the speed bound of each piece), and
     between samples it moves at most half of that from the nearer one: that half is added to
-    every sampled distance, so the bounds hold between the samples too.
+    every sampled distance, so the bounds hold between the samples too. A curve whose length
+    bound beside a move exceeds WIGGLE times the move's, or that needs more than MAX_SAMPLES
+    samples, is refused without sampling (refusing is always safe).
     """
     m = len(starts)
     u = np.asarray(fit.params, float)
     step = STEP_SHARE * allowance
-    count = np.ceil(_speed_bounds(fit) * np.diff(u) / step).astype(np.int64) + 1
+    reach = _speed_bounds(fit) * np.diff(u)  # bounds the length of each move's piece of the curve
+    if np.any(reach > WIGGLE * (np.linalg.norm(ends - starts, axis=1) + allowance)):
+        return math.inf  # a curve that long beside its move swings about: refused unsampled
+    count = np.ceil(reach / step).astype(np.int64) + 1
+    if count.sum() > MAX_SAMPLES:  # memory: a long run at a tiny tolerance is left to the chord windows
+        return math.inf
     piece = np.repeat(np.arange(m), count)
     first = np.cumsum(count) - count
     frac = (np.arange(len(piece)) - first[piece]) / (count[piece] - 1)
@@ -241,14 +251,29 @@ def fit_run(moves: list[Segment], tol: float) -> tuple[FittedCurve, np.ndarray, 
     return None
 
 
+def _sharpest(moves: list[Segment]) -> int:
+    """Index of the move after the vertex that is hardest to round (see _corner)."""
+    d = np.array([_tangent(m) for m in moves])
+    lengths = np.array([m.length for m in moves])
+    half = np.sqrt(np.clip((1.0 - np.einsum("ij,ij->i", d[1:], d[:-1])) / 2.0, 0.0, 1.0))  # sin(theta / 2)
+    return int(np.argmax(np.minimum(lengths[1:], lengths[:-1]) * half)) + 1
+
+
 def fitted_runs(program: Program, opts: PlannerOptions) -> list[Run]:
-    """Every run find_runs finds whose fit passes check_fit, in program order."""
+    """Every run find_runs finds whose fit passes check_fit, in program order. A run whose fit
+    fails is cut at its sharpest vertex and each part of at least MIN_RUN moves tried again,
+    SPLITS times at most; what still fails is left to the chord windows."""
     out = []
-    for first, last in find_runs(program, opts):
+    todo = [(first, last, 0) for first, last in reversed(find_runs(program, opts))]
+    while todo:
+        first, last, depth = todo.pop()
         moves = program.items[first:last + 1]
         found = fit_run(moves, opts.tolerance_for(moves[0]))
         if found is not None:
             out.append(Run(first, last, moves, *found))
+        elif depth < SPLITS:
+            cut = first + _sharpest(moves)
+            todo += [(a, b, depth + 1) for a, b in ((cut, last), (first, cut - 1)) if b - a + 1 >= MIN_RUN]
     return out
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from gcodetraj.numerics import TINY
 from gcodetraj.spline.bspline import basis_matrix
@@ -125,16 +126,21 @@ def fit_curve(points, method: str = "interpolate", n_ctrl: int | None = None, en
 def _solve(A: np.ndarray, rhs: np.ndarray, n: int) -> np.ndarray:
     """The least-squares control points (square A: interpolation). An A with at least twice
     as many rows as columns (one control point per two via-points or fewer) is solved by the
-    normal equations A^T A x = A^T b and Cholesky, O(m n^2) with a small constant: on a thousand
-    via-points the SVD took most of the fit's time. Where Cholesky fails or a pivot is tiny,
-    and for any other A, the SVD solve decides; a rank-deficient A (a knot span holding too few
-    via-points) is a FitError."""
+    normal equations A^T A x = A^T b: A is banded (p + 1 entries a row), so A^T A is banded
+    too and its Cholesky factor costs O(n p^2); on a thousand via-points the SVD (and a dense
+    Cholesky under a loaded BLAS) took most of the fit's time. Where Cholesky fails or a pivot
+    is tiny, and for any other A, the SVD solve decides; a rank-deficient A (a knot span
+    holding too few via-points) is a FitError."""
     if A.shape[0] >= 2 * A.shape[1]:
+        q = min(DEGREE, A.shape[1] - 1)  # bandwidth
+        band = np.zeros((q + 1, A.shape[1]))  # upper form: band[q - d, j + d] = (A^T A)[j, j + d]
+        for d in range(q + 1):
+            band[q - d, d:] = np.einsum("ij,ij->j", A[:, :A.shape[1] - d], A[:, d:])
         try:
-            low = np.linalg.cholesky(A.T @ A)
-            pivots = np.diag(low) ** 2
+            factor = cholesky_banded(band)
+            pivots = factor[q] ** 2
             if pivots.min() > SINGULAR * pivots.max():
-                return np.linalg.solve(low.T, np.linalg.solve(low, A.T @ rhs))
+                return cho_solve_banded((factor, False), np.einsum("ij,ik->jk", A, rhs))
         except np.linalg.LinAlgError:
             pass
     solution, _, rank, _ = np.linalg.lstsq(A, rhs, rcond=None)
