@@ -7,7 +7,7 @@ one degree-5 B-spline (spline/fit.py) within FIT_SHARE of its tolerance, the fit
 densely against the moves both ways (check_fit), and the run is planned exactly along the fit
 (plan/exact.py: one rest-to-rest solve per run, the path kept to rounding). A fit that fails
 its check is not used: the run is planned by the chord windows as before. Entry calls:
-fitted_runs (find and fit), with_rests (the program the chord planner sees), plan_run.
+fitted_runs (find and fit), with_rests (the program the chord planner sees), plan_fitted.
 """
 
 from __future__ import annotations
@@ -247,7 +247,8 @@ def fit_run(moves: list[Segment], tol: float) -> tuple[FittedCurve, np.ndarray, 
             continue
         worst = check_fit(fit, starts, ends, allowance)
         if worst <= 1.0:
-            return FittedCurve(fit.ctrl, DEGREE, moves[0].line, moves[0].feed, moves[0].control, fit.knots), fit.params, worst
+            first = moves[0]
+            return FittedCurve(fit.ctrl, DEGREE, first.line, first.feed, first.control, fit.knots), fit.params, worst
     return None
 
 
@@ -279,7 +280,7 @@ def fitted_runs(program: Program, opts: PlannerOptions) -> list[Run]:
 
 def with_rests(program: Program, runs: list[Run]) -> Program:
     """The program with a rest before and after each run: the chord planner then plans the
-    stretches between runs, and each run is a stretch of its own (plan_run)."""
+    stretches between runs, and each run is a stretch of its own (plan_fitted)."""
     if not runs:
         return program
     items = list(program.items)
@@ -290,7 +291,7 @@ def with_rests(program: Program, runs: list[Run]) -> Program:
     return Program(program.file, program.start, items, program.notes, program.messages)
 
 
-def plan_run(run: Run, limits, spans, stats, file: str, solved: dict) -> list:
+def plan_fitted(run: Run, limits, spans, stats, file: str, solved: dict) -> list:
     """The run from rest to rest along its fit: exact mode's plan of the fitted curve, each
     row labelled with the move whose stretch of the curve, [params[i], params[i + 1]], it is on."""
     plan = plan_chain(Chain([Sub(run.curve, 0.0, 1.0)], stop_line=run.moves[-1].line), limits, "hull", spans,

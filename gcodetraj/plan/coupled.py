@@ -287,7 +287,9 @@ def plan_coupled(program: Program, config: MachineConfig,
     """Plan the whole program; every committed piece has passed the exact hull check.
 
     ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
-    from rest to rest that exact mode runs faster is taken from exact mode (stretches.py)."""
+    from rest to rest that exact mode runs faster is taken from exact mode (stretches.py). Runs
+    of tiny G1 moves whose smooth fit passes its check are planned along the fit, each from rest
+    to rest (compress.py)."""
 
     t0 = time.perf_counter()
     runs = compress.fitted_runs(program, config.planner)  # tiny-move runs, each planned along its fit
@@ -309,8 +311,8 @@ def plan_coupled(program: Program, config: MachineConfig,
     for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
         if runs and runs[0].curve.line == pieces[s].marks[0][1] \
                 and np.linalg.norm(runs[0].curve.start - pieces[s].a) <= 1e-9:
-            fitted[s] = (e, compress.plan_run(runs.pop(0), hz.lim, config.planner.exact_spans, exact.stats,
-                                              program.file, exact.solved))
+            fitted[s] = (e, compress.plan_fitted(runs.pop(0), hz.lim, config.planner.exact_spans, exact.stats,
+                                                 program.file, exact.solved))
             continue
         ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
         plan = exact.faster_than(n, EXACT_FIRST * ref)

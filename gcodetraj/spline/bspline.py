@@ -11,7 +11,6 @@ from functools import lru_cache
 
 import numpy as np
 
-
 OPERATOR_CTRL = 64  # splines with more control points get their Bezier points without a cached operator
 
 
