@@ -164,3 +164,11 @@ def test_compressed_output_is_byte_identical(tmp_path):
         write_csv(result.table, str(target))
         out.append(target.read_bytes())
     assert out[0] == out[1]
+
+
+def test_where_merged_chords_cover_many_moves_the_run_is_left_to_them(tmp_path, monkeypatch):
+    _, prog = program(tmp_path, wavy(150))
+    assert len(compress.fitted_runs(prog, config(0.01).planner)) == 1
+    assert compress.fitted_runs(prog, config(0.2).planner) == []  # ~13 moves a chord at 0.2 mm
+    monkeypatch.setattr(compress, "CHORD_MOVES", math.inf)
+    assert len(compress.fitted_runs(prog, config(0.2).planner)) == 1

@@ -29,6 +29,10 @@ from gcodetraj.spline.fit import DEGREE, Fit, FitError, fit_curve
 
 SHORT_MOVE = 1.0  # mm: the longest move a run takes (CAM surfacing moves are 0.05-0.3 mm)
 MIN_RUN = 24  # fewer moves are left to the chord windows: the rests at a run's ends cost more
+# Compress a run only where the chord planner's merged chords would cover fewer moves than this.
+# Between two 20 mm lines, 200 moves (heading +-0.03 rad a move): fitted 2.07 s; chords 2.35 s at
+# 0.01 mm (3.5 moves a chord), 2.02 s at 0.02 mm (4.9), 1.83 s at 0.2 mm. cam5000 at 0.01: 3.0.
+CHORD_MOVES = 4.0
 SPLITS = 2  # a run whose fit fails is cut in two this many times at most
 MAX_RUN = 1000  # moves fitted at once (the fit is a dense least-squares solve)
 FIT_SHARE = 0.8  # share of the tolerance the fit may use, everywhere along the run
@@ -260,16 +264,34 @@ def _sharpest(moves: list[Segment]) -> int:
     return int(np.argmax(np.minimum(lengths[1:], lengths[:-1]) * half)) + 1
 
 
+def chord_moves(moves: list[Segment], tol: float) -> float:
+    """About how many of the moves one merged chord of the chord planner covers (pieces.py:
+    vertices within tol / 2 of the chord): a chord of length c on a curve of mean curvature
+    k = turning / length has the sagitta c^2 k / 8, so c = sqrt(4 tol / k)."""
+    d = np.array([_tangent(m) for m in moves])
+    turning = float(np.arccos(np.clip(np.einsum("ij,ij->i", d[1:], d[:-1]), -1.0, 1.0)).sum())
+    length = sum(m.length for m in moves)
+    if turning <= 0.0:
+        return math.inf
+    return math.sqrt(4.0 * tol * length / turning) / (length / len(moves))
+
+
 def fitted_runs(program: Program, opts: PlannerOptions) -> list[Run]:
-    """Every run find_runs finds whose fit passes check_fit, in program order. A run whose fit
-    fails is cut at its sharpest vertex and each part of at least MIN_RUN moves tried again,
-    SPLITS times at most; what still fails is left to the chord windows."""
+    """Every run find_runs finds whose fit passes check_fit, in program order, where the chord
+    planner's merged chords would cover fewer than CHORD_MOVES moves each (chord_moves): there
+    its windows see a few millimetres and every chord costs an LP; where the chords are longer
+    they already run near the feed, and the rests at a run's ends cost more than the fit gains.
+    A run whose fit fails is cut at its sharpest vertex and each part of at least MIN_RUN moves
+    tried again, SPLITS times at most; what still fails is left to the chord windows."""
     out = []
     todo = [(first, last, 0) for first, last in reversed(find_runs(program, opts))]
     while todo:
         first, last, depth = todo.pop()
         moves = program.items[first:last + 1]
-        found = fit_run(moves, opts.tolerance_for(moves[0]))
+        tol = opts.tolerance_for(moves[0])
+        if chord_moves(moves, tol) >= CHORD_MOVES:
+            continue
+        found = fit_run(moves, tol)
         if found is not None:
             out.append(Run(first, last, moves, *found))
         elif depth < SPLITS:
