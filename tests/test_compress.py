@@ -166,9 +166,14 @@ def test_compressed_output_is_byte_identical(tmp_path):
     assert out[0] == out[1]
 
 
-def test_where_merged_chords_cover_many_moves_the_run_is_left_to_them(tmp_path, monkeypatch):
-    _, prog = program(tmp_path, wavy(150))
-    assert len(compress.fitted_runs(prog, config(0.01).planner)) == 1
-    assert compress.fitted_runs(prog, config(0.2).planner) == []  # ~13 moves a chord at 0.2 mm
+def test_where_merged_chords_are_long_the_faster_of_both_plans_is_kept(tmp_path, monkeypatch):
+    path, prog = program(tmp_path, wavy(150))
+    assert [r.compare for r in compress.fitted_runs(prog, config(0.01).planner)] == [False]
+    assert [r.compare for r in compress.fitted_runs(prog, config(0.2).planner)] == [True]  # ~13 moves a chord
+    both = compile_program(path, config(0.2)).report["motion_time_s"]
+    monkeypatch.setattr(compress, "MIN_RUN", 10**9)
+    chords = compile_program(path, config(0.2)).report["motion_time_s"]
+    monkeypatch.setattr(compress, "MIN_RUN", 24)
     monkeypatch.setattr(compress, "CHORD_MOVES", math.inf)
-    assert len(compress.fitted_runs(prog, config(0.2).planner)) == 1
+    fitted = compile_program(path, config(0.2)).report["motion_time_s"]
+    assert both == min(chords, fitted) and chords != fitted

@@ -92,6 +92,7 @@ class Run:
     curve: FittedCurve  # the fit
     params: np.ndarray  # its via-points' parameters: move i is planned along [params[i], params[i + 1]]
     worst: float  # the check's worst ratio (<= 1)
+    compare: bool = False  # merged chords would be long here: the program is also planned without it
 
 
 def _tangent(seg: Segment) -> np.ndarray:
@@ -277,23 +278,24 @@ def chord_moves(moves: list[Segment], tol: float) -> float:
 
 
 def fitted_runs(program: Program, opts: PlannerOptions) -> list[Run]:
-    """Every run find_runs finds whose fit passes check_fit, in program order, where the chord
-    planner's merged chords would cover fewer than CHORD_MOVES moves each (chord_moves): there
-    its windows see a few millimetres and every chord costs an LP; where the chords are longer
-    they already run near the feed, and the rests at a run's ends cost more than the fit gains.
-    A run whose fit fails is cut at its sharpest vertex and each part of at least MIN_RUN moves
-    tried again, SPLITS times at most; what still fails is left to the chord windows."""
+    """Every run find_runs finds whose fit passes check_fit, in program order. Where the chord
+    planner's merged chords would cover fewer than CHORD_MOVES moves each (chord_moves), its
+    windows see a few millimetres and every chord costs an LP: the fit is planned. Where they are
+    longer they run near the feed, and the rests at a run's ends may cost more than the fit gains:
+    such a run is marked ``compare`` (plan_coupled plans the program with and without those runs
+    and keeps the faster). A run whose fit fails is cut at its sharpest vertex and each part of at
+    least MIN_RUN moves tried again, SPLITS times at most; what still fails is left to the chord
+    windows."""
     out = []
     todo = [(first, last, 0) for first, last in reversed(find_runs(program, opts))]
     while todo:
         first, last, depth = todo.pop()
         moves = program.items[first:last + 1]
         tol = opts.tolerance_for(moves[0])
-        if chord_moves(moves, tol) >= CHORD_MOVES:
-            continue
+        compare = chord_moves(moves, tol) >= CHORD_MOVES
         found = fit_run(moves, tol)
         if found is not None:
-            out.append(Run(first, last, moves, *found))
+            out.append(Run(first, last, moves, *found, compare=compare))
         elif depth < SPLITS:
             cut = first + _sharpest(moves)
             todo += [(a, b, depth + 1) for a, b in ((cut, last), (first, cut - 1)) if b - a + 1 >= MIN_RUN]

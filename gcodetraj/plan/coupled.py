@@ -289,10 +289,23 @@ def plan_coupled(program: Program, config: MachineConfig,
     ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
     from rest to rest that exact mode runs faster is taken from exact mode (stretches.py). Runs
     of tiny G1 moves whose smooth fit passes its check are planned along the fit, each from rest
-    to rest (compress.py)."""
-
+    to rest (compress.py); where some of them are marked ``compare`` (merged chords would be long
+    there), the program is planned without those as well and the faster plan is kept."""
     t0 = time.perf_counter()
-    runs = compress.fitted_runs(program, config.planner)  # tiny-move runs, each planned along its fit
+    runs = compress.fitted_runs(program, config.planner)
+    result = _plan(program, config, runs, progress)
+    if any(r.compare for r in runs):
+        other = _plan(program, config, [r for r in runs if not r.compare], None)
+        if other.trajectory.duration < result.trajectory.duration:
+            result = other
+    result.stats.wall_s = time.perf_counter() - t0
+    return result
+
+
+def _plan(program: Program, config: MachineConfig, runs: list, progress: Progress | None) -> PlanResult:
+    """plan_coupled with the given runs planned along their fits."""
+    t0 = time.perf_counter()
+    runs = list(runs)
     program = compress.with_rests(program, runs)
     pieces = build_pieces(program, config.planner)
     stats = CoupledStats(pieces=len(pieces), compressed_runs=len(runs))
