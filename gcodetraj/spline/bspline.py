@@ -11,8 +11,6 @@ from functools import lru_cache
 
 import numpy as np
 
-OPERATOR_CTRL = 64  # splines with more control points get their Bezier points without a cached operator
-
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
@@ -142,9 +140,7 @@ def bezier_pieces(ctrl, knots, degree: int) -> np.ndarray:
     """
     ctrl = np.asarray(ctrl, dtype=float)
     knots = np.asarray(knots, dtype=float)
-    n = _check(knots, degree)
-    if n > OPERATOR_CTRL:  # a long fitted curve: each insertion on the points is O(n), on the operator O(n^2)
-        return _raise_knots(ctrl, knots, degree)
+    _check(knots, degree)
     m = _bezier_operator(tuple(knots.tolist()), degree)
     return np.tensordot(m, ctrl, axes=(2, 0))
 
@@ -153,16 +149,12 @@ def bezier_pieces(ctrl, knots, degree: int) -> np.ndarray:
 def _bezier_operator(knots: tuple, degree: int) -> np.ndarray:
     """(n_spans, degree + 1, n_ctrl): raise every interior knot to multiplicity degree."""
     u = np.asarray(knots)
-    return _frozen(_raise_knots(np.eye(len(u) - degree - 1), u, degree))
-
-
-def _raise_knots(points: np.ndarray, u: np.ndarray, p: int) -> np.ndarray:
-    """The Bezier points of every non-empty span: each interior knot inserted up to multiplicity p."""
+    p = degree
     n = len(u) - p - 1
-    kn = u
+    op, kn = np.eye(n), u
     for x in np.unique(u[p + 1:n]):
         for _ in range(p - int(np.sum(u == x))):
-            points, kn = insert_knot(points, kn, p, x)
+            op, kn = insert_knot(op, kn, p, x)
     left_ends = np.unique(u[p:n + 1])[:-1]
     first = np.searchsorted(kn, left_ends, side="right") - 1 - p
-    return points[first[:, None] + np.arange(p + 1)]
+    return _frozen(op[first[:, None] + np.arange(p + 1)])
