@@ -140,7 +140,7 @@ def case_hour(folder: Path) -> None:
 
 
 def case_jobs(folder: Path) -> None:
-    prog = changes_program(folder)
+    prog = changes_program(folder, 8)  # 24 tool changes: the worker start-up (~1 s) is not the figure
     one, two = folder / "one.npz", folder / "two.npz"
     w1, r1, c1 = compile_child(prog, "-o", one, "--jobs", "1")
     w2, r2, c2 = compile_child(prog, "-o", two, "--jobs", "2")
