@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from gcodetraj.config import MachineConfig, PlannerOptions
+from gcodetraj.gcode.interpret import interpret
+from gcodetraj.gcode.parse import parse_program
 from gcodetraj.emit.sample import sample
 from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
 from gcodetraj.geometry.line import Line
@@ -100,7 +102,10 @@ def test_fallback_when_every_solve_fails(monkeypatch):
         def solve(self, *args, **kwargs):
             return None
 
-    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds: Failing())
+        def step(self, *args, **kwargs):  # the sequential LP's step fails too
+            return None
+
+    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds, timed=False: Failing())
     segs = polyline(ZIGZAG)
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
     # every window falls back but the last: it holds only the committed tail, nothing to solve
@@ -108,12 +113,14 @@ def test_fallback_when_every_solve_fails(monkeypatch):
 
 
 def test_tightening_shortens_and_keeps_limits(monkeypatch):
-    """Shortening piece 1 after the first feasible rung beats the rung, within every limit."""
+    """Shortening the durations after the first feasible rung (piece 1 alone, then the sequential
+    LP on all of them) beats the rung, within every limit."""
     segs = polyline(ZIGZAG)
     prog = Program("z.nc", segs[0].start, segs)
     config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
     tight, _ = check(prog, segs, 0.2, config)
     monkeypatch.setattr(coupled._Tightener, "__call__", lambda self, sol, attempt: sol)
+    monkeypatch.setattr(coupled, "_sequential_lp", lambda sol, step, attempt: sol)
     plain = plan_coupled(prog, config)
     assert tight.trajectory.duration < 0.97 * plain.trajectory.duration
     assert tight.stats.lp_solves > plain.stats.lp_solves
@@ -257,3 +264,17 @@ def test_feed_rows_left_out_are_checked(monkeypatch):
     assert np.linalg.norm(tab.v, axis=1).max() > 19.0
     assert res.stats.lp_solves > plain.stats.lp_solves  # solved again with the rows
     assert res.trajectory.duration == pytest.approx(plain.trajectory.duration, rel=1e-6)
+
+
+def test_sequential_lp_shortens_line_arc_line(monkeypatch):
+    """The durations optimised by sequential LP steps beat the plain duration search on a line, a
+    tangent arc and a line at 0.2 mm (1.807 s without it, OMG-tools 1.546 s), within every limit;
+    and the plan is never slower than the plain search alone (the faster is kept per stretch)."""
+    text = "G21 G90 G17\nG1 X50 Y0 F99999\nG3 X60 Y10 I0 J10\nG1 X60 Y50\nM2\n"
+    prog = interpret(parse_program(text, "lal.nc"), "lal.nc")
+    segs = [it for it in prog.items if hasattr(it, "at")]
+    config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
+    res, _ = check(prog, segs, 0.2, config)
+    monkeypatch.setattr(coupled, "OPTIMISE_MAX_PIECES", 0)
+    plain = plan_coupled(prog, config)
+    assert res.trajectory.duration < 0.92 * plain.trajectory.duration

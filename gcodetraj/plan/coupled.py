@@ -63,6 +63,11 @@ FEED_IDLE = 0.5
 # beat its reference by at most 11 %. (Any other stretch exact mode runs faster is still taken
 # after planning it, see stretches.py.)
 EXACT_FIRST = 0.85
+# Sequential LP on the durations: steps, first trust region (|dT / T|), least gain to go on.
+SLP_STEPS, SLP_REACH, SLP_GAIN = 4, 0.3, 1e-3
+# Stretches of more pieces (dense CAM code) are planned without the sequential LP: there it cost
+# four times the LP solves of the plain search for nothing (cam1000 at 0.01 mm: 650 -> 2625 LPs).
+OPTIMISE_MAX_PIECES = 400
 
 
 @dataclass
@@ -267,6 +272,28 @@ class _Tightener:
         return found
 
 
+def _sequential_lp(sol: list[ChordSpline], step, attempt) -> list[ChordSpline]:
+    """Shorten the window's durations by sequential LP steps (WindowLP.step), each confirmed by
+    the fixed-duration LP and the exact check; a step that fails is halved once, then the
+    trust region shrinks."""
+    reach = SLP_REACH
+    for _ in range(SLP_STEPS):
+        before = np.array([s.duration for s in sol])
+        after = step(sol, reach)
+        if after is None:
+            break
+        found = attempt(after)
+        if found is None:
+            found = attempt(0.5 * (before + after))
+            reach *= 0.5
+        if found is None or sum(s.duration for s in found) > before.sum() * (1 - SLP_GAIN):
+            if found is not None and sum(s.duration for s in found) < before.sum():
+                sol = found
+            break
+        sol = found
+    return sol
+
+
 def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[ChordSpline]:
     """Bisect the duration of a window's only piece between the reference (the jerk-limited
     optimum along the chord, a lower bound) and the feasible one: one tiny LP a step."""
@@ -281,43 +308,18 @@ def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[Chord
     return best
 
 
-def plan_coupled(program: Program, config: MachineConfig,
-                 progress: Progress | None = None) -> PlanResult:
-    """Plan the whole program; every committed piece has passed the exact hull check.
-
-    ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
-    from rest to rest that exact mode runs faster is taken from exact mode (stretches.py)."""
-
-    t0 = time.perf_counter()
-    pieces = build_pieces(program, config.planner)
-    stats = CoupledStats(pieces=len(pieces))
-    hz = _Horizon(pieces, config)
-    state = State(np.asarray(program.start, dtype=float), np.zeros(3), np.zeros(3))
-    if pieces:
-        state = State(pieces[0].a.copy(), np.zeros(3), np.zeros(3))
-    leading = leading_dwells(program, state.p)
-    out: list[TrajectoryPiece] = list(leading)
+def _plan_stretch(hz: _Horizon, first: int, last: int, stats: CoupledStats, tighten: _Tightener,
+                  optimise: bool, progress) -> tuple[list[TrajectoryPiece], bool]:
+    """Pieces first..last, from rest to rest, window by window; with ``optimise`` each window's
+    durations are improved by the sequential LP (section 3 of docs/METHOD.md). Also returns
+    whether any sequential-LP step was kept."""
+    pieces = hz.pieces
+    state = State(pieces[first].a.copy(), np.zeros(3), np.zeros(3))
+    out: list[TrajectoryPiece] = []
     tail: list[ChordSpline] = []
-    tighten = _Tightener()
-    ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
-    exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
-    taken = {}  # first piece -> (stretch, its last piece, exact mode's pieces), not planned coupled
-    for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
-        ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
-        plan = exact.faster_than(n, EXACT_FIRST * ref)
-        if plan is not None:
-            taken[s] = (n, e, plan)
-    stretches: list[tuple[int, int]] = []  # out[first:end] of each stretch
-    k = 0
-    while k < len(pieces):
-        if k in taken:
-            _, e, plan = taken[k]
-            stretches.append((len(out), len(out) + len(plan)))
-            out.extend(plan)
-            state, tail, k = State(pieces[e].b.copy(), np.zeros(3), np.zeros(3)), [], e + 1
-            if progress is not None:
-                progress(k, len(pieces))
-            continue
+    engaged = False
+    k = first
+    while k <= last:
         end = hz.window_end(k, len(tail))
         ks = range(k, end)
         win = pieces[k:end]
@@ -355,17 +357,40 @@ def plan_coupled(program: Program, config: MachineConfig,
             sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
+        # sequential LP: only where the window is not capped short of its stopping distance
+        slp = optimise and len(win) > 1
+        free = not tail and not np.any(state.v) and not np.any(state.a)
+
+        def step(sol, reach):
+            stats.lp_solves += 1
+            return window_lp(ns, feeds, True).step(win, sol, state, tuple(hz.lim), geo, free, reach)
+
+        rungs = [(1 - lam) * t_ref + lam * t_safe for lam in LADDER]
+        if slp and len(tail) > 1:  # the tail's own durations (the last window's plan) but for its
+            warm = t_ref.copy()    # last piece, which came to rest there; the reference after it
+            warm[:len(tail) - 1] = t_safe[:len(tail) - 1]
+            rungs.insert(0, warm)
         if len(win) == 1 and tail:  # the committed tail alone: its duration is fixed, nothing to solve
             chosen = safe
-        for lam in LADDER if chosen is None else ():
-            chosen = attempt((1 - lam) * t_ref + lam * t_safe)
+        for rung in rungs if chosen is None else ():
+            chosen = attempt(rung)
             if chosen is not None:
                 if len(win) == 1:  # a move between stops: its own duration is all there is
                     chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
-                # a capped window's speed is bound by its own stopping distance: nothing to gain
-                elif not hz.capped(k, end):
-                    chosen = tighten(chosen, attempt)
+                else:
+                    # a capped window's speed is bound by its own stopping distance: piece 1
+                    # alone has nothing to gain there
+                    if not hz.capped(k, end):
+                        chosen = tighten(chosen, attempt)
+                    if slp:
+                        better = _sequential_lp(chosen, step, attempt)
+                        engaged |= better is not chosen
+                        chosen = better
                 break
+        if chosen is None and slp:  # from the safe plan, which is feasible by construction
+            better = _sequential_lp(safe, step, attempt)
+            if better is not safe:
+                chosen, engaged = better, True
         if chosen is None:
             chosen = safe
             stats.fallbacks.append({"line": win[0].marks[0][1], "reason": "no window solve met the limits; continued the safe plan"})
@@ -376,28 +401,63 @@ def plan_coupled(program: Program, config: MachineConfig,
         if not _exact_ok(head, win[0], hz.lim):
             line = win[0].marks[0][1]
             raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
-                                  SourceSpot(program.file, line))
+                                  SourceSpot(hz.file, line))
         out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0])))
         state = _end_state(head)
         if win[0].stop_after:
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
             if win[0].dwell_after > 0:
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
-            stretches.append((stretches[-1][1] if stretches else len(leading), len(out)))
         tail = list(chosen[1:])
         k += 1
         if progress is not None:
             progress(k, len(pieces))
-    played, done = [], 0
-    ahead = {n for n, _, _ in taken.values()}
-    for n, (first, end) in enumerate(stretches):
-        plan = None if n in ahead else exact.faster_than(n, sum(p.duration for p in out[first:end]))
-        if plan is not None:
-            played += out[done:first] + plan
-            done = end
-        if n in ahead or plan is not None:
+    return out, engaged
+
+
+def plan_coupled(program: Program, config: MachineConfig,
+                 progress: Progress | None = None) -> PlanResult:
+    """Plan the whole program; every committed piece has passed the exact hull check.
+
+    ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
+    from rest to rest is planned with the sequential LP on the durations and, where that changed
+    anything, also without it (the planner before it), and the faster is kept; then exact mode
+    is played wherever it runs the stretch faster still (stretches.py)."""
+
+    t0 = time.perf_counter()
+    pieces = build_pieces(program, config.planner)
+    stats = CoupledStats(pieces=len(pieces))
+    hz = _Horizon(pieces, config)
+    hz.file = program.file
+    start = np.asarray(program.start, dtype=float) if not pieces else pieces[0].a
+    leading = leading_dwells(program, start)
+    out: list[TrajectoryPiece] = list(leading)
+    tighteners = (_Tightener(), _Tightener())  # plain, optimised: each its own running guess
+    ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
+    exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
+    for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
+        ref = float(hz.reference_durations(pieces[s:e + 1], range(s, e + 1), 0.0).sum())
+        plan = exact.faster_than(n, EXACT_FIRST * ref)
+        if plan is None:
+            before = len(stats.fallbacks)
+            optimise = e + 1 - s <= OPTIMISE_MAX_PIECES
+            plan, engaged = _plan_stretch(hz, s, e, stats, tighteners[int(optimise)], optimise, progress)
+            if engaged:  # the sequential LP is local: the plain search is sometimes faster
+                mine = stats.fallbacks[before:]
+                plain, _ = _plan_stretch(hz, s, e, stats, tighteners[0], False, None)
+                if sum(p.duration for p in plain) < sum(p.duration for p in plan):
+                    plan = plain
+                else:
+                    stats.fallbacks[before:] = mine
+            faster = exact.faster_than(n, sum(p.duration for p in plan))
+            if faster is not None:
+                plan = faster
+                stats.fallbacks.extend(exact.fallbacks[n])
+        else:
             stats.fallbacks.extend(exact.fallbacks[n])
-    out = played + out[done:]
+            if progress is not None:
+                progress(e + 1, len(pieces))
+        out.extend(plan)
     stats.nlp_solves += exact.stats.nlp_solves
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)
