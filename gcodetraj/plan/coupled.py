@@ -5,8 +5,10 @@ rest, so the plan it leaves behind is always a safe continuation. A window's dur
 searched between an optimistic guess (the jerk-limited reference profile) and a known-feasible
 plan (the previous window's tail plus a rest-to-rest move along the new chord); the first
 feasible LP is taken, then the duration of its second piece (the one this window fixes) is
-shortened while the LP stays feasible. Only its first piece is committed. If no LP succeeds,
-the safe plan itself is used: the compile never fails for lack of a solution.
+shortened while the LP stays feasible, and then all of its durations by sequential LP steps
+(window.WindowLP.step). Only its first piece is committed. If no LP succeeds, the safe plan
+itself is used: the compile never fails for lack of a solution. Each stretch between rests is
+planned in up to three ways and the fastest kept (plan_coupled).
 """
 
 from __future__ import annotations
@@ -197,17 +199,24 @@ class _Horizon:
         j 10000, 5.86 s at ten times those; a 1.1 mm line at F300: +38 % with 10x the a)."""
         return int(np.clip(MIN_CONTROL + round(2 * p.length / POINT_SPACING), MIN_CONTROL, most))
 
-    def window_end(self, k: int, at_least: int) -> int:
-        """Index after the window's last piece: covers the stopping distance, ends at a stop."""
+    def window_end(self, k: int, at_least: int, beyond: bool = False) -> int:
+        """Index after the window's last piece: covers the stopping distance, ends at a stop.
+
+        ``beyond``: a piece that alone covers the stopping distance does not end the window,
+        one more piece follows it. A long line that has to come to rest at the window's end
+        otherwise leaves the optimised chords before it timed for that stop, and the next
+        windows cannot speed the line up (the OMG-tools pocket at 0.2 mm: 6.50 s, 6.15 s with it)."""
         v, a, j = self.caps[k]
         need = STOP_MARGIN * reference.speed_change_distance(v, 0.0, a, j)
         end, covered = k, 0.0
         while end < len(self.pieces):
-            covered += self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
+            room = self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
+            covered += room
             end += 1
             if self.pieces[end - 1].stop_after:
                 break
-            if end - k >= max(at_least, 2) and (covered >= need or end - k >= self.max_window):
+            enough = covered >= need and not (beyond and room >= need)
+            if end - k >= max(at_least, 2) and (enough or end - k >= self.max_window):
                 break
         return end
 
@@ -309,10 +318,11 @@ def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[Chord
 
 
 def _plan_stretch(hz: _Horizon, first: int, last: int, stats: CoupledStats, tighten: _Tightener,
-                  optimise: bool, progress) -> tuple[list[TrajectoryPiece], bool]:
-    """Pieces first..last, from rest to rest, window by window; with ``optimise`` each window's
-    durations are improved by the sequential LP (section 3 of docs/METHOD.md). Also returns
-    whether any sequential-LP step was kept."""
+                  optimise: int, progress) -> tuple[list[TrajectoryPiece], bool]:
+    """Pieces first..last, from rest to rest, window by window. ``optimise``: 0 the plain duration
+    search; 1 and 2 each window's durations also improved by the sequential LP (section 3 of
+    docs/METHOD.md), 1 with windows that reach beyond a long piece (Horizon.window_end). Also
+    returns whether any sequential-LP step was kept."""
     pieces = hz.pieces
     state = State(pieces[first].a.copy(), np.zeros(3), np.zeros(3))
     out: list[TrajectoryPiece] = []
@@ -320,7 +330,7 @@ def _plan_stretch(hz: _Horizon, first: int, last: int, stats: CoupledStats, tigh
     engaged = False
     k = first
     while k <= last:
-        end = hz.window_end(k, len(tail))
+        end = hz.window_end(k, len(tail), optimise == 1)
         ks = range(k, end)
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
@@ -357,7 +367,6 @@ def _plan_stretch(hz: _Horizon, first: int, last: int, stats: CoupledStats, tigh
             sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
-        # sequential LP: only where the window is not capped short of its stopping distance
         slp = optimise and len(win) > 1
         free = not tail and not np.any(state.v) and not np.any(state.a)
 
@@ -387,9 +396,10 @@ def _plan_stretch(hz: _Horizon, first: int, last: int, stats: CoupledStats, tigh
                         engaged |= better is not chosen
                         chosen = better
                 break
-        if chosen is None and slp:  # from the safe plan, which is feasible by construction
-            better = _sequential_lp(safe, step, attempt)
-            if better is not safe:
+        if chosen is None and slp:  # from the safe durations, which are feasible by construction
+            found = attempt(t_safe)
+            better = _sequential_lp(found or safe, step, attempt)
+            if found is not None or better is not safe:
                 chosen, engaged = better, True
         if chosen is None:
             chosen = safe
@@ -421,8 +431,8 @@ def plan_coupled(program: Program, config: MachineConfig,
 
     ``progress(done_pieces, total_pieces)``, if given, is called once per window. Each stretch
     from rest to rest is planned with the sequential LP on the durations and, where that changed
-    anything, also without it (the planner before it), and the faster is kept; then exact mode
-    is played wherever it runs the stretch faster still (stretches.py)."""
+    anything, also with the plain windows and without it (the plain search), and the fastest is
+    kept; then exact mode is played wherever it runs the stretch faster still (stretches.py)."""
 
     t0 = time.perf_counter()
     pieces = build_pieces(program, config.planner)
@@ -432,7 +442,7 @@ def plan_coupled(program: Program, config: MachineConfig,
     start = np.asarray(program.start, dtype=float) if not pieces else pieces[0].a
     leading = leading_dwells(program, start)
     out: list[TrajectoryPiece] = list(leading)
-    tighteners = (_Tightener(), _Tightener())  # plain, optimised: each its own running guess
+    tighteners = (_Tightener(), _Tightener(), _Tightener())  # per mode: each its own running guess
     ends = [i for i, p in enumerate(pieces) if p.stop_after]  # each stretch's last piece
     exact = ExactStretches(program, config, [(pieces[e].marks[-1][1], pieces[e].b) for e in ends])
     for n, (s, e) in enumerate(zip([0] + [e + 1 for e in ends[:-1]], ends)):
@@ -440,13 +450,16 @@ def plan_coupled(program: Program, config: MachineConfig,
         plan = exact.faster_than(n, EXACT_FIRST * ref)
         if plan is None:
             before = len(stats.fallbacks)
-            optimise = e + 1 - s <= OPTIMISE_MAX_PIECES
+            optimise = int(e + 1 - s <= OPTIMISE_MAX_PIECES)
             plan, engaged = _plan_stretch(hz, s, e, stats, tighteners[int(optimise)], optimise, progress)
-            if engaged:  # the sequential LP is local: the plain search is sometimes faster
+            # the sequential LP is local: windows of another reach, or the plain search, are
+            # sometimes faster; the fastest plan of the stretch is kept
+            for mode in ((2, 0) if engaged else ()):
                 mine = stats.fallbacks[before:]
-                plain, _ = _plan_stretch(hz, s, e, stats, tighteners[0], False, None)
-                if sum(p.duration for p in plain) < sum(p.duration for p in plan):
-                    plan = plain
+                del stats.fallbacks[before:]
+                other, _ = _plan_stretch(hz, s, e, stats, tighteners[mode], mode, None)
+                if sum(p.duration for p in other) < sum(p.duration for p in plan):
+                    plan = other
                 else:
                     stats.fallbacks[before:] = mine
             faster = exact.faster_than(n, sum(p.duration for p in plan))

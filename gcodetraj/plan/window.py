@@ -10,7 +10,9 @@ With the durations fixed every constraint is linear in the control points:
 - consecutive pieces share their junction point and join with equal velocity and acceleration;
 - the window starts in the committed state and ends at rest at its last chord end.
 It is a feasibility LP (the time is in the durations, searched outside): HiGHS through
-casadi.conic, built once per window size and called with new numbers.
+casadi.conic, built once per window size and called with new numbers. Its timed variant (one
+more variable per piece, the relative change of its duration) is the sequential-LP step that
+shortens the durations themselves (WindowLP.step).
 """
 
 from __future__ import annotations
@@ -42,8 +44,7 @@ JUNCTION = math.sqrt(0.5)
 STRAIGHT_BAND = 0.05
 # Feed polygon in the turning plane: vertices on the speed circle at these angles from the chord.
 FEED_ANGLES = np.deg2rad([0, 4, 12, 30, 60, 100, 140, 180])
-FEED_OUT_OF_PLANE = 0.05
-WEIGHT_REST = 1.0  # share of F allowed across the turning plane
+FEED_OUT_OF_PLANE = 0.05  # share of F allowed across the turning plane
 
 
 @dataclass(frozen=True)
@@ -210,9 +211,7 @@ class WindowLP:
         if not free_first:
             lbx[self.n_points] = ubx[self.n_points] = 0.0
         g = np.zeros(self.nx)
-        weight = np.full(self.w, WEIGHT_REST)
-        weight[:2] = 1.0
-        g[self.n_points:] = T * weight / (T * weight).sum()
+        g[self.n_points:] = T / T.sum()  # the window's time, sum(T sigma), scaled to ~1
         x = self._run(pieces, T, x0.reshape(-1), start, limits, [False] * self.w, geo, g, (lbx, ubx))
         return None if x is None else T * (1.0 + x[self.n_points:])
 
