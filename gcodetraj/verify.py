@@ -560,7 +560,7 @@ class _Coverage:
         self.d = d
         self.seg_key = d.seg_key
         lengths = np.array([s.length for s in d.segs])
-        self.share = _line_shares(d.seg_line, lengths)
+        self.share = _line_shares(d.seg_key, lengths)
         self.chord = float(np.linalg.norm(d.amax)) * d.h**2 / 8
         self.rho = d.seg_tol + self.chord + CONTOUR_SLACK
         n_via = np.clip(np.ceil(lengths / d.seg_tol).astype(np.int64) + 1, 2, VIA_CAP)
@@ -765,13 +765,14 @@ class _Coverage:
         return [self.cover.check(), self.order.check()]
 
 
-def _line_shares(seg_line: np.ndarray, lengths: np.ndarray):
-    """Per segment: whether its line has several consecutive segments, and the share (c0, c1)
-    of that line's stretch of rows that is its own, by the segments' lengths (equal shares where
-    they have none): a canned cycle's pecks retrace one path, in program order."""
-    if not len(seg_line):
+def _line_shares(seg_key: np.ndarray, lengths: np.ndarray):
+    """Per segment: whether its group (consecutive segments of one line, see _LineWalk) has
+    several segments, and the share (c0, c1) of that group's stretch of rows that is its own, by
+    the segments' lengths (equal shares where they have none): a canned cycle's pecks retrace
+    one path, in program order."""
+    if not len(seg_key):
         return np.zeros(0, bool), np.zeros(0), np.zeros(0)
-    group = np.r_[0, np.cumsum(seg_line[1:] != seg_line[:-1])]
+    group = seg_key // 2
     total, count = np.bincount(group, weights=lengths), np.bincount(group)
     first = np.r_[0, np.flatnonzero(np.diff(group)) + 1]
     before = np.cumsum(lengths) - lengths

@@ -29,6 +29,14 @@ class Table:
     line: np.ndarray
     meta: dict = field(default_factory=dict)
 
+    @classmethod
+    def joined(cls, meta: dict, chunks) -> Table:
+        """The table of a header and its chunks of rows (t, p, v, a, j, line), read whole."""
+        parts = list(chunks)
+        if not parts:  # no rows
+            return cls(np.zeros(0), *(np.zeros((0, 3)) for _ in range(4)), np.zeros(0, np.int64), meta)
+        return cls(*(np.concatenate([c[k] for c in parts]) for k in range(6)), meta)
+
     def __post_init__(self):
         n = len(self.t)
         for name in ("t", "p", "v", "a", "j", "line"):

@@ -30,6 +30,7 @@ COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "
 FIRST_KEYS = ("format", "units", "period_s", "source", "motion_time_s")
 NUMERIC_KEYS = ("period_s", "motion_time_s")
 CHUNK_ROWS = 20000  # bounds the memory of the formatting strings
+WHOLE_ROWS = 1 << 20  # rows parsed at a time when a table is read whole
 
 
 def format_numbers(values) -> list[str]:
@@ -86,14 +87,8 @@ def write_csv_rows(f, t, p, v, a, j, line) -> None:
 
 
 def read_csv(path) -> Table:
-    """Read a contract-v1 table; any defect is a TableFormatError naming the file and row."""
-    name = str(path)
-    lines = read_lines(path)
-    meta, row = _read_header(lines, name)
-    body = lines[row:]
-    if not body:
-        raise TableFormatError("the table has no rows", SourceSpot(name, row))
-    return Table(*_parse_rows(body, row, name), meta)
+    """Read a contract-v1 table whole; any defect is a TableFormatError naming the file and row."""
+    return Table.joined(*csv_chunks(path, WHOLE_ROWS))
 
 
 def csv_chunks(path, rows: int) -> tuple[dict, object]:

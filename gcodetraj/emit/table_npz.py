@@ -141,21 +141,6 @@ def _read(member, size: int) -> bytes:
 
 
 def read_npz(path) -> Table:
-    """Read a table written by write_npz; any defect is a TableFormatError naming the file."""
-    name = str(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            found = {key: z[key] for key in z.files}
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as e:
-        raise TableFormatError(f"cannot read the table: {e}", SourceSpot(name)) from None
-    if str(found.get("format", "")) != FORMAT:
-        raise TableFormatError(f"not a {FORMAT} table", SourceSpot(name))
-    missing = [k for k in (*COLUMNS, "meta") if k not in found]
-    if missing:
-        raise TableFormatError(f"the table lacks {missing}", SourceSpot(name))
-    try:
-        meta = json.loads(str(found["meta"]))
-        xyz = [np.column_stack([found[c + axis] for axis in "xyz"]) for c in ("", "v", "a", "j")]
-        return Table(found["t"], *xyz, found["line"], meta=meta)
-    except ValueError as e:
-        raise TableFormatError(f"bad table contents: {e}", SourceSpot(name)) from None
+    """Read a table written by write_npz whole; any defect is a TableFormatError naming the file."""
+    meta, chunks = npz_chunks(path, 1 << 62)
+    return Table.joined(meta, chunks)
