@@ -11,8 +11,10 @@ All with v 80, a 500, j 10000 per axis (mm/s, mm/s^2, mm/s^3). Printed:
   mode's (`--mode exact`) in the same run, compile wall time against the motion it plans, and
   tut's 0.001 / 0.2 mm motion ratio;
 - cam: a 5000-move CAM-style program of tiny G1 moves (written here, deterministic) at 0.01 mm,
-  blocks per second of compile wall time (plan + sample + dense check), and with --scaling the
-  planning time alone at 1000 / 5000 / 20000 moves (it should grow linearly).
+  blocks per second of compile wall time (plan + sample + dense check) and of CPU time, and with
+  --scaling the planning time alone at 1000 / 5000 / 20000 moves (it should grow linearly), wall
+  and CPU (on a shared machine the CPU time is the steadier figure), and the runs of tiny moves
+  planned along a fitted curve (plan/compress.py).
 Every compile passes the dense check (compile_program raises otherwise). Wall times depend on
 the machine's load; compare runs made back to back.
 """
@@ -125,11 +127,12 @@ def cam(tmp: Path, scaling: bool) -> None:
         p = tmp / f"cam{n}.ngc"
         p.write_text(cam_program(n))
         program = load_program(str(p))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = plan_coupled(program, config_for(0.01))
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(f"  {n:>6} moves: plan {wall:7.2f} s, {n / wall:7.1f} blocks/s, {wall / n * 1e3:.3f} ms/block, "
-              f"motion {res.trajectory.duration:.3f} s")
+              f"cpu {cpu:7.2f} s, {cpu / n * 1e3:.3f} ms/block, motion {res.trajectory.duration:.3f} s, "
+              f"runs fitted {getattr(res.stats, 'compressed_runs', 0)}")
 
 
 def main() -> None:

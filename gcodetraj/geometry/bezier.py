@@ -48,6 +48,23 @@ def restrict(ctrl: np.ndarray, t0: float, t1: float) -> np.ndarray:
     return head if t0 <= 0.0 else split(head, t0 / t1)[1]
 
 
+def restrict_many(ctrl: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+    """restrict for many curves at once: ctrl (k, degree + 1, dim), each on its own [t0, t1]
+    (0 <= t0 < t1 <= 1); the left part at t1, then the right part of that at t0 / t1."""
+    def left(pts, t):
+        out = [pts[:, 0]]
+        while pts.shape[1] > 1:
+            pts = (1.0 - t) * pts[:, :-1] + t * pts[:, 1:]
+            out.append(pts[:, 0])
+        return np.stack(out, axis=1)
+
+    t0 = np.asarray(t0, float)[:, None, None]
+    t1 = np.asarray(t1, float)[:, None, None]
+    head = left(np.asarray(ctrl, float), t1)
+    # the right part on [s, 1] is the reversed left part of the reversed curve on [0, 1 - s]
+    return left(head[:, ::-1], 1.0 - t0 / t1)[:, ::-1]
+
+
 def hodograph(ctrl: np.ndarray, order: int) -> np.ndarray:
     """Control points of the order-th derivative on the unit interval (degree - order)."""
     degree = len(ctrl) - 1

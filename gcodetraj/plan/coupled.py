@@ -23,7 +23,7 @@ from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
 from gcodetraj.limits import Limits
 from gcodetraj.numerics import CHECK_SLACK
-from gcodetraj.plan import reference
+from gcodetraj.plan import compress, reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import TubeChord, build_pieces
 from gcodetraj.plan.stretches import ExactRun, exact_runs
@@ -74,6 +74,7 @@ class CoupledStats(PlanStats):
     lp_solves: int = 0
     nlp_solves: int = 0
     runs: int = 0  # stretches between programmed stops, each planned alone
+    compressed_runs: int = 0  # runs of tiny moves planned along a fitted curve (compress.py)
 
 
 def feed_can_bind(p: TubeChord, lim: Limits) -> bool:
@@ -291,25 +292,47 @@ def plan_coupled(program: Program, config: MachineConfig, progress: Progress | N
     one after the other. ``map_runs(runs, config)``, if given, plans them elsewhere (a process
     pool, a Dask cluster: plan/split.py) and returns their results in order; the trajectory is
     the same bytes either way. ``progress(done_pieces, total_pieces)`` is called once per
-    window (once per run with ``map_runs``)."""
+    window (once per run with ``map_runs``). Runs of tiny G1 moves whose smooth fit passes its
+    check are planned along the fit, each from rest to rest (compress.py); where some of them
+    are marked ``compare`` (merged chords would be long there), the program is planned without
+    those as well and the faster plan is kept."""
     t0 = time.perf_counter()
+    fits = compress.fitted_runs(program, config.planner)
+    result = _plan(program, config, fits, progress, map_runs)
+    if any(f.compare for f in fits):
+        other = _plan(program, config, [f for f in fits if not f.compare], None, map_runs)
+        if other.trajectory.duration < result.trajectory.duration:
+            result = other
+    result.stats.wall_s = time.perf_counter() - t0
+    return result
+
+
+def _plan(program: Program, config: MachineConfig, fits: list, progress: Progress | None, map_runs) -> PlanResult:
+    """plan_coupled with the given runs of tiny moves planned along their fits."""
+    fits = list(fits)
+    program = compress.with_rests(program, fits)
     pieces = build_pieces(program, config.planner)
     stats = CoupledStats(pieces=len(pieces))
     start = np.asarray(pieces[0].a if pieces else program.start, dtype=float)
     out: list[TrajectoryPiece] = leading_dwells(program, start.copy())
     spans = stop_runs(pieces)
     exact = exact_runs(program, config, [(pieces[b - 1].marks[-1][1], pieces[b - 1].b) for _, b in spans])
-    runs = [Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file, ex)
-            for (a, b), ex in zip(spans, exact)]
+    runs = []
+    for (a, b), ex in zip(spans, exact):
+        fit = None
+        if fits and fits[0].curve.line == pieces[a].marks[0][1] \
+                and np.linalg.norm(fits[0].curve.start - pieces[a].a) <= 1e-9:
+            fit = fits.pop(0)
+        runs.append(Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file, ex, fit))
     results = map_runs(runs, config) if map_runs is not None else [plan_run(run, config, progress) for run in runs]
     for planned, run_stats in results:
         out += planned
         stats.windows += run_stats.windows
         stats.lp_solves += run_stats.lp_solves
         stats.nlp_solves += run_stats.nlp_solves
+        stats.compressed_runs += run_stats.compressed_runs
         stats.fallbacks += run_stats.fallbacks
     stats.runs = len(runs)
-    stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)
 
 
@@ -325,7 +348,8 @@ def stop_runs(pieces: list[TubeChord]) -> list[tuple[int, int]]:
 class Run:
     """Pieces from rest at ``start`` to rest; ``first`` is the index of its first piece in the
     program's ``total`` (for progress), ``file`` the program (for messages), ``exact`` exact
-    mode's plan of the same stretch (stretches.py)."""
+    mode's plan of the same stretch (stretches.py), ``fitted`` the run of tiny moves these
+    pieces are, where it is planned along its fit (compress.py)."""
 
     pieces: list
     start: np.ndarray
@@ -333,27 +357,33 @@ class Run:
     total: int
     file: str
     exact: ExactRun
+    fitted: compress.Run | None = None
 
 
 def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
-    """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats). Where exact
-    mode plays the run faster, its plan is taken: without planning coupled where it needs at
-    most EXACT_FIRST of the reference's time, else after (both keep every guarantee)."""
+    """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats). A fitted run
+    is planned along its fit; elsewhere, where exact mode plays the run faster, its plan is
+    taken: without planning coupled where it needs at most EXACT_FIRST of the reference's time,
+    else after (both keep every guarantee)."""
     hz = _Horizon(run.pieces, config)
     exact = run.exact
-    ref = float(hz.reference_durations(run.pieces, range(len(run.pieces)), 0.0).sum())
-    plan = exact.faster_than(EXACT_FIRST * ref)
-    if plan is not None:
-        stats = CoupledStats(pieces=len(run.pieces))
-        if progress is not None:
-            progress(run.first + len(run.pieces), run.total)
+    plan, stats = None, CoupledStats(pieces=len(run.pieces))
+    if run.fitted is not None:
+        plan = compress.plan_fitted(run.fitted, hz.lim, config.planner.exact_spans, exact.stats, run.file,
+                                    exact.solved)
+        stats.compressed_runs = 1
     else:
+        plan = exact.faster_than(EXACT_FIRST * float(hz.reference_durations(run.pieces, range(len(run.pieces)),
+                                                                            0.0).sum()))
+    if plan is None:
         coupled, stats = _rolling_horizon(run, hz, progress)
         plan = exact.faster_than(sum(p.duration for p in coupled))
-    if plan is None:
-        plan = coupled  # with the rolling horizon's fallbacks
-    else:
-        stats.fallbacks = list(exact.stats.fallbacks)
+        if plan is None:  # the coupled plan, with the rolling horizon's fallbacks
+            stats.nlp_solves = exact.stats.nlp_solves
+            return coupled, stats
+    elif progress is not None:
+        progress(run.first + len(run.pieces), run.total)
+    stats.fallbacks = list(exact.stats.fallbacks)
     stats.nlp_solves = exact.stats.nlp_solves
     return plan, stats
 

@@ -119,11 +119,15 @@ class PathPiece:
         return np.stack([s0, s1 * wd, s2 * al + s1 * be, wd * (s3 * al + 3.0 * s2 * be + s1 * ga)])
 
     def _line_marks(self) -> tuple[tuple[float, int], ...]:
-        marks = [(0.0, self.path.subs[0].seg.line)]
-        for i, s in enumerate(self.path.subs[1:], 1):
-            if s.seg.line == marks[-1][1]:
-                continue
-            w = self.path.ease.inverse(np.array([self.path.breaks[i]]))
-            tau = float(self.time_of_z(self.z_of_w(w))[0] / self.duration)
-            marks.append((min(max(tau, marks[-1][0]), 1.0), s.seg.line))
-        return tuple(marks)
+        return self.marks_at(self.path.breaks[:-1], [s.seg.line for s in self.path.subs])
+
+    def marks_at(self, u, lines) -> tuple[tuple[float, int], ...]:
+        """(tau, line) from where the path parameter passes each u[i] (increasing, u[0] = 0)
+        on, in force while the line changes; all at once (a fitted run of CAM moves has
+        thousands: one by one they took most of its planning time)."""
+        new = [i for i in range(1, len(lines)) if lines[i] != lines[i - 1]]
+        if not new:
+            return ((0.0, lines[0]),)
+        w = self.path.ease.inverse(np.asarray(u, dtype=float)[new])
+        tau = np.minimum(np.maximum.accumulate(np.maximum(self.time_of_z(self.z_of_w(w)) / self.duration, 0.0)), 1.0)
+        return ((0.0, lines[0]),) + tuple((float(t), lines[i]) for t, i in zip(tau, new))

@@ -11,6 +11,8 @@ from functools import lru_cache
 
 import numpy as np
 
+OPERATOR_CTRL = 64  # splines with more control points get their Bezier points without a cached operator
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
@@ -140,7 +142,9 @@ def bezier_pieces(ctrl, knots, degree: int) -> np.ndarray:
     """
     ctrl = np.asarray(ctrl, dtype=float)
     knots = np.asarray(knots, dtype=float)
-    _check(knots, degree)
+    n = _check(knots, degree)
+    if n > OPERATOR_CTRL:  # a long fitted curve: each insertion on the points is O(n), on the operator O(n^2)
+        return _raise_knots(ctrl, knots, degree)
     m = _bezier_operator(tuple(knots.tolist()), degree)
     return np.tensordot(m, ctrl, axes=(2, 0))
 
@@ -149,12 +153,16 @@ def bezier_pieces(ctrl, knots, degree: int) -> np.ndarray:
 def _bezier_operator(knots: tuple, degree: int) -> np.ndarray:
     """(n_spans, degree + 1, n_ctrl): raise every interior knot to multiplicity degree."""
     u = np.asarray(knots)
-    p = degree
+    return _frozen(_raise_knots(np.eye(len(u) - degree - 1), u, degree))
+
+
+def _raise_knots(points: np.ndarray, u: np.ndarray, p: int) -> np.ndarray:
+    """The Bezier points of every non-empty span: each interior knot inserted up to multiplicity p."""
     n = len(u) - p - 1
-    op, kn = np.eye(n), u
+    kn = u
     for x in np.unique(u[p + 1:n]):
         for _ in range(p - int(np.sum(u == x))):
-            op, kn = insert_knot(op, kn, p, x)
+            points, kn = insert_knot(points, kn, p, x)
     left_ends = np.unique(u[p:n + 1])[:-1]
     first = np.searchsorted(kn, left_ends, side="right") - 1 - p
-    return _frozen(op[first[:, None] + np.arange(p + 1)])
+    return points[first[:, None] + np.arange(p + 1)]
