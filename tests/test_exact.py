@@ -210,7 +210,7 @@ def test_line_bounds_do_not_depend_on_the_range():
     assert got.tolist() == [line.derivative_bounds(0.0, 0.1).tolist(), line.derivative_bounds(0.3, 0.3).tolist()]
 
 
-# a rounded rectangle's half: equal sides along +X, +Y and -X, equal corners in two quadrants
+# equal corner arcs in two quadrants between lines (the lines are closed-form S-curves)
 LOOP = "G21 G17 G90\nG0 X0 Y0\nF3000\nG1 X10 Y0\nG3 X12 Y2 I0 J2\nG1 X12 Y12\nG3 X10 Y14 I-2 J0\nG1 X0 Y14\nM2\n"
 
 
@@ -219,15 +219,17 @@ def test_a_reused_solution_equals_a_fresh_one(tmp_path):
     is what a solve of that piece alone gives, certified on its own bounds."""
     program = _program(tmp_path, LOOP)
     plan = plan_exact(program, CONFIG)
-    assert (plan.stats.nlp_solves, plan.stats.reused) == (2, 3)
-    for piece in plan.trajectory.pieces:
+    assert (plan.stats.nlp_solves, plan.stats.reused) == (1, 1)
+    arcs = [p for p in plan.trajectory.pieces if isinstance(p, PathPiece)]
+    assert len(arcs) == 2
+    for piece in arcs:
         prob = _Problem(piece.path, piece.n_spans, LIMITS, SUB_PLAIN)
         fresh = _solve_hull(prob, ExactStats())
         np.testing.assert_allclose(piece.alpha, fresh, rtol=1e-12)
         assert max(prob.ratios(piece.alpha)) <= 1.0
     assert _check(program, plan)[1].ok
-    other = _program(tmp_path, LOOP.replace("G1 X0 Y14", "G1 X0.5 Y14"))  # 9.5 mm: a new shape
-    assert plan_exact(other, CONFIG).stats.nlp_solves == 3
+    other = _program(tmp_path, LOOP.replace("G3 X10 Y14 I-2 J0", "G3 X9 Y15 I-3 J0"))  # R3: a new shape
+    assert plan_exact(other, CONFIG).stats.nlp_solves == 2
 
 
 # --- straight lines against the analytic jerk-limited rest-to-rest time --------------------
@@ -276,8 +278,7 @@ def _line_ratio(tmp_path, case, mode):
 @pytest.mark.parametrize("case", sorted(LINES))
 def test_exact_mode_on_a_line_is_near_the_analytic_optimum(tmp_path, case):
     ratio = _line_ratio(tmp_path, case, "exact")
-    # where v is reached the end ramps of RAMP_STARTS start distances give about 1.3 %
-    assert 1.0 - 1e-9 <= ratio <= (1.02 if case.startswith("v-") else 1.10), ratio
+    assert 1.0 - 1e-9 <= ratio <= 1.0 + 1e-5, ratio  # the closed-form S-curve (scurve.py)
 
 
 @pytest.mark.parametrize("case", sorted(LINES))
@@ -296,16 +297,14 @@ def test_exact_mode_on_a_diagonal_line(tmp_path):
     v, a, j = (min(np.array(lim[k]) / (d / L)) for k in ("vmax", "amax", "jmax"))
     result = compile_program(str(f), load_machine(None, {"limits": lim}), mode="exact")
     ratio = result.report["motion_time_s"] / s_curve_time(L, v, a, j)
-    assert 1.0 - 1e-9 <= ratio <= 1.10, ratio
+    assert 1.0 - 1e-9 <= ratio <= 1.0 + 1e-5, ratio
 
 
 @pytest.mark.parametrize("move, spans, within", [
-    ("G1 X40 F3000", 16, 1.03),  # held at F = 50 mm/s < v: few spans
-    ("G1 X5 F600", 16, 1.04),
-    ("G1 X0.5 F600", 32, 1.08),  # too short to reach F
+    ("G2 X40 Y0 I20 J-80 F3000", 16, 1.03),  # held at F = 50 mm/s < v, little turning: few spans
     ("G2 X10 Y0 I5 J0 F600", 32, 1.03),  # held, but 180 degrees of turning keep the spans
 ])
-def test_pieces_held_at_the_feed_take_fewer_spans(tmp_path, move, spans, within):
+def test_arcs_held_at_the_feed_take_fewer_spans(tmp_path, move, spans, within):
     program = _program(tmp_path, f"G21 G17 G90\nG0 X0 Y0\n{move}\nM2\n")
     plan = plan_exact(program, CONFIG)
     piece = plan.trajectory.pieces[-1]
@@ -380,8 +379,9 @@ def test_spans_option_and_its_errors(tmp_path):
     assert not (tmp_path / "t.csv").exists()
     machine.write_text("[planner]\nexact_spans = 24\n")
     assert load_machine(str(machine)).planner.exact_spans == 24
-    plan = plan_exact(_program(tmp_path, TWO_BLOCKS), load_machine(str(machine)))
-    assert plan.trajectory.pieces[0].n_spans == 24
+    plan = plan_exact(_program(tmp_path, "G21 G17 G90\nG0 X0 Y0\nF4000\nG2 X20 Y0 I10 J0\nM2\n"),
+                      load_machine(str(machine)))
+    assert plan.trajectory.pieces[0].n_spans == 24  # an arc (a straight chain has no spans: scurve.py)
 
 
 # --- the velocity+acceleration lower bound (plan/phase_plane.py, bench/bench_exact.py) ------

@@ -45,6 +45,7 @@ from gcodetraj.plan.exact_nlp import (
 )
 from gcodetraj.plan.exact_path import Chain, Ease, SmoothPath, smooth_chains
 from gcodetraj.plan.exact_time import PathPiece
+from gcodetraj.plan.scurve import straight_chain_pieces
 from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 
 
@@ -380,8 +381,12 @@ def ramp_width(length: float, n: int, v: float, a: float, j: float, starts: floa
 
 
 def plan_chain(chain: Chain, limits, method, n_spans, stats, file, solved: dict) -> list:
-    """One smooth chain from rest to rest: its PathPiece (and the dwell after it)."""
+    """One smooth chain from rest to rest: its PathPiece, or the closed-form S-curve of a
+    straight chain (scurve.py), and the dwell after it."""
     v, a, j = limits
+    pieces = straight_chain_pieces(chain, limits) if method == "hull" else None
+    if pieces is not None:
+        return pieces + _dwell_after(chain)
     probe = SmoothPath(chain, Ease(0.25))
     curved = any(isinstance(s.seg, Spline) for s in chain.subs)
     held = not curved and feed_held(chain, probe.length, float(v.min()), float(a.min()), float(j.min()))
@@ -400,9 +405,11 @@ def plan_chain(chain: Chain, limits, method, n_spans, stats, file, solved: dict)
         line = chain.subs[0].seg.line
         raise InfeasibleError(f"the path derivatives are unbounded at line {line}", SourceSpot(file, line))
     alpha = _solve_hull(prob, stats, solved) if method == "hull" else _solve_grid(prob, stats)
-    piece = PathPiece(path, alpha)
-    pieces = [piece]
-    if chain.dwell_after > 0:
-        pieces.append(TrajectoryPiece.dwell(chain.subs[-1].seg.at(np.array([chain.subs[-1].u1]))[0],
-                                            chain.dwell_after, chain.stop_line))
-    return pieces
+    return [PathPiece(path, alpha)] + _dwell_after(chain)
+
+
+def _dwell_after(chain: Chain) -> list:
+    if chain.dwell_after <= 0:
+        return []
+    return [TrajectoryPiece.dwell(chain.subs[-1].seg.at(np.array([chain.subs[-1].u1]))[0],
+                                  chain.dwell_after, chain.stop_line)]

@@ -1,0 +1,119 @@
+"""Exact mode on a straight chain: the jerk-limited S-curve, in closed form.
+
+Along a fixed direction d every per-axis limit is a limit on the path's own derivatives (|d_i s'|
+<= vmax_i, so s' <= min_i vmax_i / |d_i|, and the same for s'' and s'''), and from rest to rest
+under |s'| <= V, |s''| <= A, |s'''| <= J the 7-phase S-curve (jerk +J, 0, -J, cruise, -J, 0, +J,
+some phases empty) is the least-time motion. So a straight chain with one feed needs no NLP: each
+phase is a cubic in time, written exactly as one Bezier piece (a clamped cubic with 4 control
+points). Within a phase the speed is monotone, so its control points stay between the phase's end
+values, and the hull bounds hold as well as the limits themselves. The second half is the mirror
+image of the first, so the motion ends exactly at rest at the chain's end. Entry call:
+straight_chain_pieces.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gcodetraj.plan import reference
+from gcodetraj.plan.exact_path import Chain
+from gcodetraj.trajectory import TrajectoryPiece
+
+# Share of each limit the profile uses: leaves the sampled finite differences room for rounding.
+LIMIT_SHARE = 1.0 - 1e-6
+MIN_PHASE_S = 1e-12  # shorter jerk and hold phases are left out (their effect is below rounding)
+
+
+def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
+    """The S-curve pieces of a chain of collinear lines (or rapids) with one feed, else None."""
+    segs = [s.seg for s in chain.subs]
+    if any(s.kind not in ("line", "rapid") for s in segs) or len({s.feed for s in segs}) != 1:
+        return None
+    a = chain.subs[0].seg.at(np.array([chain.subs[0].u0]))[0]
+    b = chain.subs[-1].seg.at(np.array([chain.subs[-1].u1]))[0]
+    length = float(np.linalg.norm(b - a))
+    if length <= 0.0:
+        return None
+    d = (b - a) / length
+    vmax, amax, jmax = limits
+    speed = min(reference.axis_caps(d, vmax), segs[0].feed) * LIMIT_SHARE
+    phases = _phases(length, speed, reference.axis_caps(d, amax) * LIMIT_SHARE,
+                     reference.axis_caps(d, jmax) * LIMIT_SHARE)
+    starts = [float(np.linalg.norm(s.seg.at(np.array([s.u0]))[0] - a)) for s in chain.subs]
+    lines = [s.seg.line for s in chain.subs]
+    out = []
+    for s0, ctrl_s, h in phases:
+        marks = _marks(ctrl_s, s0, starts, lines)
+        out.append(TrajectoryPiece(a + np.outer(ctrl_s, d), h, 3, marks))
+    return out
+
+
+def _phases(length: float, speed: float, accel: float, jerk: float) -> list[tuple[float, np.ndarray, float]]:
+    """(start distance, the 4 Bezier control values of s, duration) of each non-empty phase."""
+    peak = _peak_speed(length, speed, accel, jerk)
+    ramp = accel / jerk if peak >= accel * accel / jerk else math.sqrt(peak / jerk)
+    hold = max(peak / accel - accel / jerk, 0.0) if peak >= accel * accel / jerk else 0.0
+    half, state = [], (0.0, 0.0, 0.0)  # (s, v, a) at the start of each phase
+    for j, h in ((jerk, ramp), (0.0, hold), (-jerk, ramp)):
+        if h >= MIN_PHASE_S:
+            half.append((state, j, h))
+            state = _advance(state, j, h)
+    reach = state[0]
+    cruise = (length - 2.0 * reach) / peak
+    out = [(s0, _bezier(s0, v0, a0, j, h), h) for (s0, v0, a0), j, h in half]
+    if cruise > 0.0:  # however short: leaving it out would jump by its length
+        out.append((reach, np.array([reach, reach + peak * cruise / 3, length - reach - peak * cruise / 3,
+                                     length - reach]), cruise))
+    for (s0, v0, a0), j, h in reversed(half):  # the mirror image, backwards from rest at the end
+        ctrl = length - _bezier(s0, v0, a0, j, h)[::-1]
+        out.append((float(ctrl[0]), ctrl, h))
+    return out
+
+
+def _peak_speed(length: float, speed: float, accel: float, jerk: float) -> float:
+    """The highest speed <= speed from which the chain can still stop: speeding up to it and
+    slowing down again take length / 2 each at most (closed forms of the two S-curve cases)."""
+    if reference.speed_change_distance(0.0, speed, accel, jerk) <= 0.5 * length:
+        return speed
+    half = 0.5 * length
+    corner = accel * accel / jerk  # the speed at which a full acceleration ramp is first reached
+    if reference.speed_change_distance(0.0, corner, accel, jerk) >= half:
+        peak = (half * half * jerk) ** (1.0 / 3.0)  # half = peak^1.5 / sqrt(jerk)
+    else:  # half = peak (peak / accel + accel / jerk) / 2
+        q = accel / jerk
+        peak = 0.5 * accel * (math.sqrt(q * q + 8.0 * half / accel) - q)
+    return min(peak, speed) * (1.0 - 1e-12)  # never past half way by rounding: the cruise is >= 0
+
+
+def _advance(state, j: float, h: float):
+    s, v, a = state
+    return (s + v * h + a * h * h / 2 + j * h ** 3 / 6, v + a * h + j * h * h / 2, a + j * h)
+
+
+def _bezier(s: float, v: float, a: float, j: float, h: float) -> np.ndarray:
+    """Control values of s(t) = s + v t + a t^2 / 2 + j t^3 / 6 on [0, h] as a cubic Bezier."""
+    end = _advance((s, v, a), j, h)[0]
+    return np.array([s, s + v * h / 3, s + 2 * v * h / 3 + a * h * h / 6, end])
+
+
+def _marks(ctrl: np.ndarray, s0: float, starts: list[float], lines: list[int]) -> tuple[tuple[float, int], ...]:
+    """(tau, line) of the lines in force on this phase: the line at its start, then each line
+    that starts inside it, at the tau where s passes that line's start (s is monotone)."""
+    end = float(ctrl[-1])
+    current = max((i for i, st in enumerate(starts) if st <= s0), default=0)
+    marks = [(0.0, lines[current])]
+    for i in range(current + 1, len(starts)):
+        if starts[i] >= end:
+            break
+        if lines[i] == marks[-1][1]:
+            continue
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            b = (1 - mid) ** 3 * ctrl[0] + 3 * (1 - mid) ** 2 * mid * ctrl[1] + 3 * (1 - mid) * mid ** 2 * ctrl[2] \
+                + mid ** 3 * ctrl[3]
+            lo, hi = (mid, hi) if b < starts[i] else (lo, mid)
+        marks.append((max(hi, marks[-1][0]), lines[i]))
+    return tuple(marks)
