@@ -80,8 +80,10 @@ def test_feed_caps_path_speed():
 def test_exact_stop_mode_stops_at_every_block_end():
     segs = polyline([[0, 0, 0], [10, 0, 0], [20, 0, 0]], control=PathControl(PathMode.EXACT_STOP))
     res, _ = check(Program("s.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
-    t_mid = res.trajectory.breaks[1]
-    _, v, a, _ = res.trajectory.at(np.array([t_mid]))
+    p, v, a, _ = res.trajectory.at(res.trajectory.breaks)
+    at_mid = np.linalg.norm(p - [10.0, 0.0, 0.0], axis=1) < 1e-9  # the block end, between pieces
+    assert at_mid.any()
+    v, a = v[at_mid], a[at_mid]
     assert np.abs(v).max() < 1e-9 and np.abs(a).max() < 1e-9
 
 
