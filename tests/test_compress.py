@@ -12,7 +12,7 @@ from gcodetraj.api import compile_program
 from gcodetraj.config import load_machine
 from gcodetraj.emit.table_csv import write_csv
 from gcodetraj.gcode.load import load_program
-from gcodetraj.plan import compress
+from gcodetraj.plan import compress, coupled
 from gcodetraj.spline.fit import Fit
 
 LIMITS = {"vmax": [80.0] * 3, "amax": [500.0] * 3, "jmax": [10000.0] * 3}
@@ -177,3 +177,24 @@ def test_where_merged_chords_are_long_the_faster_of_both_plans_is_kept(tmp_path,
     monkeypatch.setattr(compress, "CHORD_MOVES", math.inf)
     fitted = compile_program(path, config(0.2)).report["motion_time_s"]
     assert both == min(chords, fitted) and chords != fitted
+
+
+def test_each_stretch_keeps_the_faster_of_its_plans_and_the_others_are_not_planned_again(tmp_path, monkeypatch):
+    """A compared fit and a stretch without fits, between programmed stops: only the compared
+    stretch is planned a second time (without its fit), and the whole plan is no slower than
+    either choice made for the program as a whole."""
+    lines = wavy(150).splitlines()[:-1] + ["G4 P0.1", "G1 X0 Y0", "G1 X20 Y5", "M2"]
+    path, prog = program(tmp_path, "\n".join(lines) + "\n")
+    assert [r.compare for r in compress.fitted_runs(prog, config(0.2).planner)] == [True]
+    planned = []
+    real = coupled.plan_run
+    monkeypatch.setattr(coupled, "plan_run", lambda run, *a: planned.append(run.fitted is not None) or real(run, *a))
+    both = compile_program(path, config(0.2)).report["motion_time_s"]
+    assert planned == [True, False, False]  # the fit, the lines after the dwell; the fit's stretch again as chords
+    monkeypatch.setattr(coupled, "plan_run", real)
+    monkeypatch.setattr(compress, "MIN_RUN", 10**9)
+    chords = compile_program(path, config(0.2)).report["motion_time_s"]
+    monkeypatch.setattr(compress, "MIN_RUN", 24)
+    monkeypatch.setattr(compress, "CHORD_MOVES", math.inf)
+    fitted = compile_program(path, config(0.2)).report["motion_time_s"]
+    assert both <= min(chords, fitted) + 1e-12

@@ -294,27 +294,35 @@ def plan_coupled(program: Program, config: MachineConfig, progress: Progress | N
     the same bytes either way. ``progress(done_pieces, total_pieces)`` is called once per
     window (once per run with ``map_runs``). Runs of tiny G1 moves whose smooth fit passes its
     check are planned along the fit, each from rest to rest (compress.py); where some of them
-    are marked ``compare`` (merged chords would be long there), the program is planned without
-    those as well and the faster plan is kept."""
+    are marked ``compare`` (merged chords would be long there), the stretches they are in are
+    also planned without them, and the faster plan of each stretch is kept."""
     t0 = time.perf_counter()
     fits = compress.fitted_runs(program, config.planner)
-    result = _plan(program, config, fits, progress, map_runs)
+    runs, lead = _runs(program, config, fits)
+    plans = _plan_runs(runs, config, progress, map_runs)
     if any(f.compare for f in fits):
-        other = _plan(program, config, [f for f in fits if not f.compare], None, map_runs)
-        if other.trajectory.duration < result.trajectory.duration:
-            result = other
-    result.stats.wall_s = time.perf_counter() - t0
-    return result
+        runs, plans = _faster_per_region(runs, plans, _runs(program, config, [f for f in fits if not f.compare])[0],
+                                         config, map_runs)
+    stats = CoupledStats(pieces=sum(len(r.pieces) for r in runs), runs=len(runs))
+    out: list[TrajectoryPiece] = lead
+    for planned, run_stats in plans:
+        out += planned
+        stats.windows += run_stats.windows
+        stats.lp_solves += run_stats.lp_solves
+        stats.nlp_solves += run_stats.nlp_solves
+        stats.compressed_runs += run_stats.compressed_runs
+        stats.fallbacks += run_stats.fallbacks
+    stats.wall_s = time.perf_counter() - t0
+    return PlanResult(Trajectory(out), stats)
 
 
-def _plan(program: Program, config: MachineConfig, fits: list, progress: Progress | None, map_runs) -> PlanResult:
-    """plan_coupled with the given runs of tiny moves planned along their fits."""
+def _runs(program: Program, config: MachineConfig, fits: list) -> tuple[list, list]:
+    """The runs between rests of the program with the given runs of tiny moves planned along
+    their fits (each a run of its own), and the program's leading dwells."""
     fits = list(fits)
     program = compress.with_rests(program, fits)
     pieces = build_pieces(program, config.planner)
-    stats = CoupledStats(pieces=len(pieces))
     start = np.asarray(pieces[0].a if pieces else program.start, dtype=float)
-    out: list[TrajectoryPiece] = leading_dwells(program, start.copy())
     spans = stop_runs(pieces)
     exact = exact_runs(program, config, [(pieces[b - 1].marks[-1][1], pieces[b - 1].b) for _, b in spans])
     runs = []
@@ -324,16 +332,43 @@ def _plan(program: Program, config: MachineConfig, fits: list, progress: Progres
                 and np.linalg.norm(fits[0].curve.start - pieces[a].a) <= 1e-9:
             fit = fits.pop(0)
         runs.append(Run(pieces[a:b], pieces[a - 1].b if a else start, a, len(pieces), program.file, ex, fit))
-    results = map_runs(runs, config) if map_runs is not None else [plan_run(run, config, progress) for run in runs]
-    for planned, run_stats in results:
-        out += planned
-        stats.windows += run_stats.windows
-        stats.lp_solves += run_stats.lp_solves
-        stats.nlp_solves += run_stats.nlp_solves
-        stats.compressed_runs += run_stats.compressed_runs
-        stats.fallbacks += run_stats.fallbacks
-    stats.runs = len(runs)
-    return PlanResult(Trajectory(out), stats)
+    return runs, leading_dwells(program, start.copy())
+
+
+def _plan_runs(runs: list, config: MachineConfig, progress: Progress | None, map_runs) -> list:
+    return map_runs(runs, config) if map_runs is not None else [plan_run(run, config, progress) for run in runs]
+
+
+def _ends(run) -> tuple:
+    """Where a run comes to rest: its last source line and point."""
+    last = run.pieces[-1]
+    return last.marks[-1][1], last.b.tobytes()
+
+
+def _faster_per_region(runs: list, plans: list, others: list, config: MachineConfig, map_runs):
+    """Each stretch of ``others`` (the program with fewer fitted runs, so fewer rests) covers
+    whole runs of ``runs``, from and to the same rests: it is planned (unless it is one of
+    ``runs`` already) and the faster of its two plans is kept, stretch by stretch."""
+    done = {(r.start.tobytes(), _ends(r), r.fitted is None): p for r, p in zip(runs, plans)}
+    keys = [(r.start.tobytes(), _ends(r), r.fitted is None) for r in others]
+    todo = [r for r, k in zip(others, keys) if k not in done]
+    done.update(zip([k for k in keys if k not in done], _plan_runs(todo, config, None, map_runs)))
+    ends = [_ends(r) for r in runs]
+    cuts = [0]
+    for key in keys:
+        if key[1] not in ends[cuts[-1]:]:  # not the rests of runs (never seen): keep runs' plan
+            return runs, plans
+        cuts.append(ends.index(key[1], cuts[-1]) + 1)
+    kept_runs, kept_plans = [], []
+    for other, key, first, i in zip(others, keys, cuts, cuts[1:]):
+        mine = plans[first:i]
+        if sum(p.duration for p in done[key][0]) < sum(p.duration for planned, _ in mine for p in planned):
+            kept_runs.append(other)
+            kept_plans.append(done[key])
+        else:
+            kept_runs += runs[first:i]
+            kept_plans += mine
+    return kept_runs, kept_plans
 
 
 def stop_runs(pieces: list[TubeChord]) -> list[tuple[int, int]]:
