@@ -100,7 +100,7 @@ def test_fallback_when_every_solve_fails(monkeypatch):
         def solve(self, *args, **kwargs):
             return None
 
-    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds: Failing())
+    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds, regions=None: Failing())
     monkeypatch.setattr(coupled.ExactRun, "faster_than", lambda self, time: None)  # the safe plan is kept
     segs = polyline(ZIGZAG)
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
@@ -183,12 +183,13 @@ def test_leading_dwell_is_held_at_the_start():
 
 @pytest.mark.parametrize("radius,tol", [(3.0, 0.2), (1.0, 0.01), (10.0, 0.001)])
 def test_arc_chord_region_lies_within_tolerance(radius, tol):
-    """Every corner of an arc chord's widened region is within tol of the arc; beyond it is not."""
+    """Every corner of an arc chord's widened region is within tol of the arc; beyond it is not.
+    (Arcs become arc pieces where they can; chords remain for arcs in a turned plane, say.)"""
     from gcodetraj.geometry.arc import Arc
+    from gcodetraj.plan.pieces import _chords
 
     arc = Arc.from_rotation([radius, 0, 0], [0, radius, 0], [0, 0, 0], "G17", 1, 2, 100.0, PathControl())
-    prog = Program("a.nc", arc.start, [arc])
-    pieces = build_pieces(prog, PlannerOptions(tolerance=tol))
+    pieces = _chords(arc, tol)
     assert len(pieces) > 1 and all(p.bulge is not None for p in pieces)
     lim = MachineConfig().limits.to_limits()
     for p in pieces:

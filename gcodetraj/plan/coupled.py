@@ -25,13 +25,14 @@ from gcodetraj.limits import Limits
 from gcodetraj.numerics import CHECK_SLACK
 from gcodetraj.plan import reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
-from gcodetraj.plan.pieces import TubeChord, build_pieces
+from gcodetraj.plan.pieces import ArcPiece, TubeChord, build_pieces
 from gcodetraj.plan.stretches import ExactRun, exact_runs
 from gcodetraj.plan.window import (
     ChordSpline,
     Geometry,
     State,
     operators,
+    region_counts,
     start_points,
     window_lp,
 )
@@ -51,6 +52,8 @@ MIN_CONTROL = 7
 # A piece planned alone (stop to stop): bisection steps on its duration, and its most control
 # points (12 spans cannot shape a long acceleration-limited move: 24 % slow on a 300 mm line).
 ALONE_STEPS, ALONE_CONTROL = 10, 40
+# Bisection steps on the duration of an arc piece in place 1 of a window (see _tighten_arc).
+ARC_STEPS = 6
 # Chord length (mm) per two control points: v a / j of the thesis machine (80 mm/s, 500 mm/s^2,
 # 10000 mm/s^3), fixed so that the LP a window solves never loses freedom as a limit rises.
 POINT_SPACING = 4.0
@@ -83,15 +86,37 @@ def feed_can_bind(p: TubeChord, lim: Limits) -> bool:
 
 def path_caps(p: TubeChord, lim: Limits) -> tuple[float, float, float]:
     """The path speed, acceleration and jerk the axis limits (and F) allow along the chord."""
+    if isinstance(p, ArcPiece):
+        return _arc_caps(p, lim)
     d = p.direction
     v = reference.axis_caps(d, lim.vmax)
     return (min(v, p.feed), reference.axis_caps(d, lim.amax), reference.axis_caps(d, lim.jmax))
 
 
+def _arc_caps(p: ArcPiece, lim: Limits) -> tuple[float, float, float]:
+    """path_caps on an arc piece: the worst of its tangents, and the speed at which going round
+    at the band's outer radius needs the axes' acceleration and jerk (the reference's guess)."""
+    arc = p.arc
+    t = np.linspace(0.0, arc.sweep, 9)
+    tangents, normals = arc.tangent(t), arc.unit(t)
+
+    def cap(dirs, limit):
+        return min(reference.axis_caps(d, limit) for d in dirs)
+
+    r = arc.r_out
+    v = min(p.feed, cap(tangents, lim.vmax), math.sqrt(r * cap(normals, lim.amax)),
+            (r * r * cap(tangents, lim.jmax)) ** (1.0 / 3.0))
+    return v, cap(tangents, lim.amax), cap(tangents, lim.jmax)
+
+
 def rest_to_rest(p: TubeChord, n: int, lim: Limits) -> ChordSpline:
-    """A move along the chord from rest to rest; its duration meets every limit exactly."""
-    lam = np.concatenate([[0.0, 0.0], np.linspace(0.0, 1.0, n - 4), [1.0, 1.0]])
-    ctrl = p.a + np.outer(lam, p.b - p.a)
+    """A move along the chord (an arc piece: along its arc) from rest to rest; its duration
+    meets every limit exactly."""
+    if isinstance(p, ArcPiece):
+        ctrl = p.arc.rest_polygon(n)
+    else:
+        lam = np.concatenate([[0.0, 0.0], np.linspace(0.0, 1.0, n - 4), [1.0, 1.0]])
+        ctrl = p.a + np.outer(lam, p.b - p.a)
     d1, d2, d3 = operators(n)
     need = [np.max(np.abs(d1 @ ctrl) / lim.vmax), math.sqrt(np.max(np.abs(d2 @ ctrl) / lim.amax)),
             np.max(np.abs(d3 @ ctrl) / lim.jmax) ** (1 / 3)]
@@ -112,6 +137,8 @@ def _exact_ok(pp: ChordSpline, p: TubeChord, lim: Limits) -> bool:
         return False
     if math.isfinite(p.feed) and np.any(np.linalg.norm(d1 @ c, axis=1) > p.feed * T * tight):
         return False
+    if isinstance(p, ArcPiece):  # every span's control points in its region of the arc's band
+        return p.arc.contains(c, CHECK_SLACK * max(1.0, p.length))
     rel = c - p.a
     along = rel @ p.direction
     across = rel - np.outer(along, p.direction)
@@ -190,7 +217,10 @@ class _Horizon:
         """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
         with the limits: a count taken from v a / j (the distance of one jerk ramp) fell as a
         limit rose, and fewer points ran slower (a 10 mm square at F600: 4.42 s at v 80, a 500,
-        j 10000, 5.86 s at ten times those; a 1.1 mm line at F300: +38 % with 10x the a)."""
+        j 10000, 5.86 s at ten times those; a 1.1 mm line at F300: +38 % with 10x the a).
+        An arc piece has the count its regions need (pieces.py caps it)."""
+        if isinstance(p, ArcPiece):
+            return max(MIN_CONTROL, p.arc.points_needed())
         return int(np.clip(MIN_CONTROL + round(2 * p.length / POINT_SPACING), MIN_CONTROL, most))
 
     def window_end(self, k: int, at_least: int) -> int:
@@ -216,7 +246,7 @@ class _Horizon:
         junction = []
         for i in range(len(win) - 1):
             p, q = win[i], win[i + 1]
-            vj = reference.corner_speed(p.direction, q.direction, min(p.radius, q.radius), p.length,
+            vj = reference.corner_speed(p.end_dir, q.start_dir, min(p.radius, q.radius), p.length,
                                         q.length, min(caps[i][1], caps[i + 1][1]),
                                         min(caps[i][2], caps[i + 1][2]))
             junction.append(min(vj, caps[i][0], caps[i + 1][0]))
@@ -266,6 +296,23 @@ class _Tightener:
             found, s = more, s - TIGHTEN_STEP
         self.guess = max(s - TIGHTEN_STEP, TIGHTEN_FLOOR)
         return found
+
+
+def _tighten_arc(sol: list[ChordSpline], attempt) -> list[ChordSpline]:
+    """The tightener for an arc piece in place 1: one duration sets the whole arc's timing, so
+    it is bisected between TIGHTEN_FLOOR and 1 of the rung's (ARC_STEPS LPs)."""
+    durations = np.array([s.duration for s in sol])
+    lo, hi, best = TIGHTEN_FLOOR, 1.0, sol
+    for _ in range(ARC_STEPS):
+        mid = 0.5 * (lo + hi)
+        t = durations.copy()
+        t[1] *= mid
+        found = attempt(t)
+        if found is None:
+            lo = mid
+        else:
+            hi, best = mid, found
+    return best
 
 
 def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[ChordSpline]:
@@ -373,7 +420,7 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
         if end - k == 1 and not tail:  # a move from stop to stop: room for a full S-curve profile
-            ns = (ALONE_CONTROL,)
+            ns = (max(ALONE_CONTROL, ns[0]),)
         safe = tail + [rest_to_rest(p, m, hz.lim) for p, m in zip(win[len(tail):], ns[len(tail):])]
         t_safe = np.array([s.duration for s in safe])
         t_ref = np.minimum(hz.reference_durations(win, ks, float(np.linalg.norm(state.v))), t_safe)
@@ -382,11 +429,12 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
         stops = [False] * len(win)
         chosen = None
         feeds = tuple(feed_can_bind(p, hz.lim) for p in win)
-        lp = window_lp(ns, feeds)
+        regions = region_counts(win, ns)
+        lp = window_lp(ns, feeds, regions)
         fastest = t_ref.copy()
         fastest[1:2] *= TIGHTEN_FLOOR  # the tightener shortens piece 1 down to this
         busy = tuple(f and p.length > FEED_IDLE * p.feed * t for f, p, t in zip(feeds, win, fastest))
-        relaxed = window_lp(ns, busy) if busy != feeds else None
+        relaxed = window_lp(ns, busy, regions) if busy != feeds else None
         geo = Geometry(win)
         stats.windows += 1
 
@@ -413,6 +461,8 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
                 if len(win) == 1:  # a move between stops: its own duration is all there is
                     chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
                 # a capped window's speed is bound by its own stopping distance: nothing to gain
+                elif isinstance(win[1], ArcPiece):
+                    chosen = _tighten_arc(chosen, attempt)
                 elif not hz.capped(k, end):
                     chosen = tighten(chosen, attempt)
                 break

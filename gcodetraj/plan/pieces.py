@@ -4,7 +4,9 @@ Every piece is planned as one cubic B-spline whose control points stay inside th
 so by the convex hull property the whole planned curve stays inside it. A tube of radius
 ``tol - dev`` around a chord that deviates at most ``dev`` from the programmed curve lies within
 ``tol`` of the curve (see CertifiedChord in geometry/base.py). Arcs and splines are split into
-chords; runs of short, nearly collinear moves are merged into one chord.
+chords; runs of short, nearly collinear moves are merged into one chord. A planar circular arc
+is instead one piece or a few (ArcPiece): one B-spline with many control points whose knot
+spans each have their own convex region inside the arc's tolerance band (arc_regions.py).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from gcodetraj.config import PlannerOptions
 from gcodetraj.geometry.base import Dwell, Event, PathMode, Program, Segment, Stop
 from gcodetraj.numerics import ZERO_LENGTH_MM
+from gcodetraj.plan.arc_regions import ArcBand
 
 # Share of the tolerance a chord may use for its own deviation; the rest is the tube.
 CHORD_SHARE = 0.25
@@ -27,6 +30,10 @@ MERGE_SHARE = 0.5
 MAX_MERGED = 64
 # Tangent change (rad) above which G61 treats a junction as a corner and stops there.
 CORNER_ANGLE = 1e-3
+# An arc piece turns at most this much and has at most this many control points; longer arcs
+# are split into equal arc pieces. Arcs that one chord already covers stay chords.
+ARC_MAX_SWEEP = 0.5 * math.pi
+ARC_MAX_POINTS = 48
 
 
 @dataclass
@@ -60,6 +67,51 @@ class TubeChord:
         d.setflags(write=False)  # shared by every caller
         return d
 
+    @property
+    def start_dir(self) -> np.ndarray:
+        """Unit direction of travel where the piece starts."""
+        return self.direction
+
+    @property
+    def end_dir(self) -> np.ndarray:
+        return self.direction
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Per axis, whether the piece moves along it."""
+        return np.abs(self.b - self.a) > ZERO_LENGTH_MM
+
+
+@dataclass
+class ArcPiece(TubeChord):
+    """A stretch of a planar circular arc planned as one B-spline whose knot spans each keep
+    their control points in a convex region of the arc's band (``arc``); ``radius`` is the
+    band's radial half-width. ``length`` is the arc's length, ``direction`` its chord's."""
+
+    arc: ArcBand | None = None
+
+    @cached_property
+    def length(self) -> float:
+        return self.arc.radius * self.arc.sweep
+
+    @cached_property
+    def direction(self) -> np.ndarray:
+        d = (self.b - self.a) / float(np.linalg.norm(self.b - self.a))
+        d.setflags(write=False)
+        return d
+
+    @property
+    def start_dir(self) -> np.ndarray:
+        return self.arc.tangent(0.0)
+
+    @property
+    def end_dir(self) -> np.ndarray:
+        return self.arc.tangent(self.arc.sweep)
+
+    @property
+    def moving(self) -> np.ndarray:
+        return np.abs(self.arc.normal) < 1.0 - 1e-12  # both in-plane axes, however the arc ends
+
 
 def _arc_bulge(seg: Segment, a, b, dev: float, tol: float):
     """For a chord of a circular arc in its plane: the side the arc bulges to, and the room there.
@@ -83,6 +135,31 @@ def _planar_circle(seg: Segment) -> bool:
     return seg.kind == "arc" and getattr(seg, "dr", 1.0) == 0.0 and getattr(seg, "h", 1.0) == 0.0
 
 
+def _arc_pieces(seg: Segment, tol: float) -> list[ArcPiece]:
+    """A planar circular arc in G17, G18 or G19 as equal arc pieces; [] where chords are kept
+    (a turned plane, or an arc that one chord already covers)."""
+    if not _planar_circle(seg) or np.max(np.abs(seg.normal)) < 1.0 - 1e-12 \
+            or len(seg.chord_pieces(ARC_CHORD_SHARE * tol)) < 2:
+        return []
+    sweep = abs(float(seg.sweep))
+
+    def band(u: float, part: float) -> ArcBand:  # unpinned until the neighbours are known
+        start = seg.at(np.array([u]))[0]
+        e1 = (start - seg.center) / np.linalg.norm(start - seg.center)
+        e2 = seg.at(np.array([u]), 1)[0]
+        e2 = e2 - (e2 @ e1) * e1
+        return ArcBand(seg.center, float(seg.radius), e1, e2 / np.linalg.norm(e2), part, tol, False)
+
+    inner = band(0.0, sweep).points_needed() - 5  # inner gaps of the whole arc's polygon
+    count = max(math.ceil(sweep / ARC_MAX_SWEEP), math.ceil(inner / (ARC_MAX_POINTS - 5)))
+    out = []
+    for i in range(count):
+        a, b = seg.at(np.array([i / count, (i + 1) / count]))
+        arc = band(i / count, sweep / count)
+        out.append(ArcPiece(a, b, arc.band, seg.feed, False, [(0.0, seg.line)], arc=arc))
+    return out
+
+
 def _chords(seg: Segment, tol: float) -> list[TubeChord]:
     out = []
     share = ARC_CHORD_SHARE if _planar_circle(seg) else CHORD_SHARE
@@ -97,6 +174,8 @@ def _chords(seg: Segment, tol: float) -> list[TubeChord]:
 
 
 def _mergeable(p: TubeChord, q: TubeChord, tol_p: float, tol_q: float) -> bool:
+    if isinstance(p, ArcPiece) or isinstance(q, ArcPiece):
+        return False
     return p.rapid == q.rapid and p.feed == q.feed and tol_p == tol_q and not p.stop_after
 
 
@@ -176,7 +255,7 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
                 if corner and exact:
                     pieces[-1].stop_after = True
                     pieces[-1].stop_line = prev.line
-            new = _chords(item, tol)
+            new = _arc_pieces(item, tol) or _chords(item, tol)
             if not new:
                 continue
             if item.control.mode is PathMode.EXACT_STOP:
@@ -197,8 +276,13 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
 
 def _mark_flat_axes(pieces: list[TubeChord]) -> list[TubeChord]:
     """A planar stretch stays in its plane: no excursion along an axis nobody nearby moves."""
-    still = [np.abs(p.b - p.a) <= ZERO_LENGTH_MM for p in pieces]
+    still = [~p.moving for p in pieces]
     for k, p in enumerate(pieces):
         near = still[max(k - 1, 0): k + 2]
         p.flat = tuple(bool(all(s[ax] for s in near)) for ax in range(3))
+        if isinstance(p, ArcPiece):  # a pinned plane axis gives the whole tolerance to the band
+            arc = p.arc
+            p.arc = ArcBand(arc.center, arc.radius, arc.e1, arc.e2, arc.sweep, arc.tol,
+                            bool(np.any(np.abs(arc.normal)[list(p.flat)] > 0.5)))
+            p.radius = p.arc.band
     return pieces

@@ -2,7 +2,8 @@
 
 With the durations fixed every constraint is linear in the control points:
 - each piece is a clamped cubic B-spline in normalised time whose control points stay in the
-  piece's tube (an octagon inscribed in the tube's circle, and 0..L along the chord);
+  piece's tube (an octagon inscribed in the tube's circle, and 0..L along the chord), or for an
+  arc piece in the regions of the knot spans they shape (arc_regions.py);
 - per-axis hull limits on the derivative control points (|c_v| <= v T, |c_a| <= a T^2,
   |c_j| <= j T^3) hold the limits for all t;
 - the feed cap ||c_v|| <= F T is a polygon inscribed in the speed circle, where the axis
@@ -22,7 +23,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from gcodetraj.plan.pieces import TubeChord
+from gcodetraj.plan.pieces import ArcPiece, TubeChord
 from gcodetraj.spline.bspline import clamped_knots, derivative_operator
 
 DEGREE = 3
@@ -111,10 +112,11 @@ class Geometry:
 
 
 class WindowLP:
-    """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows."""
+    """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows;
+    ``regions[k]``: for an arc piece its region rows per control point, else 0 (tube rows)."""
 
-    def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...]):
-        self.ns, self.feeds, self.w = ns, feeds, len(ns)
+    def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...], regions: tuple[int, ...]):
+        self.ns, self.feeds, self.regions, self.w = ns, feeds, regions, len(ns)
         self.first = np.concatenate([[0], np.cumsum(np.array(ns) - 1)])  # first point of each piece
         self.nx = 3 * (int(self.first[-1]) + 1)
         rows, cols = [], []
@@ -145,7 +147,10 @@ class WindowLP:
         """Yield (kind, k, row_count, var_index_matrix) in a fixed order; shared by template and values."""
         for k, n in enumerate(self.ns):
             idx = self.points(k)
-            yield "tube", k, 5 * n, idx
+            if self.regions[k]:
+                yield "region", k, self.regions[k] * n, idx
+            else:
+                yield "tube", k, 5 * n, idx
             for r in (1, 2, 3):
                 yield f"lim{r}", k, 3 * (n - r), idx
             if self.feeds[k]:
@@ -156,8 +161,9 @@ class WindowLP:
 
     def _block_pattern(self, kind, k, idx):
         n = self.ns[k]
-        if kind == "tube":  # 5 rows per point, each touching the point's 3 coordinates
-            return np.repeat(np.arange(5 * n), 3), np.repeat(idx, 5, axis=0).reshape(-1)
+        if kind in ("tube", "region"):  # rows per point, each touching the point's 3 coordinates
+            per = 5 if kind == "tube" else self.regions[k]
+            return np.repeat(np.arange(per * n), 3), np.repeat(idx, per, axis=0).reshape(-1)
         if kind.startswith("lim"):  # per axis, each derivative control point over all points
             m = n - int(kind[3])
             return np.repeat(np.arange(3 * m), n), np.concatenate([idx[:, ax] for ax in range(3) for _ in range(m)])
@@ -183,9 +189,10 @@ class WindowLP:
             n = self.ns[k]
             d1, d2, d3 = operators(n)
             d, m1, m2 = fr[k]
-            if kind == "tube":  # independent of the durations: once per window
+            if kind in ("tube", "region"):  # independent of the durations: once per window
                 if k not in geo.tubes:
-                    geo.tubes[k] = self._tube_rows(pieces, k, origin, fr[k])
+                    geo.tubes[k] = (self._tube_rows(pieces, k, origin, fr[k]) if kind == "tube"
+                                    else _region_rows(p, n, origin))
                 tv, tl, th = geo.tubes[k]
                 vals.append(tv)
                 lo.append(tl)
@@ -198,10 +205,10 @@ class WindowLP:
                 lo.append(np.full(3 * op.shape[0], -shrink))
                 hi.append(np.full(3 * op.shape[0], shrink))
             elif kind == "feed":
-                dirs = np.concatenate([FACETS[:, :1] * d + FACETS[:, 1:] * m1, [m2, -m2]])  # (nf, 3)
-                # row (j, f): D1[j, j] dirs[f] . Q_j + D1[j, j+1] dirs[f] . Q_j+1
+                dirs = _feed_directions(p, n, fr[k])  # (n-1, nf, 3)
+                # row (j, f): D1[j, j] dirs[j, f] . Q_j + D1[j, j+1] dirs[j, f] . Q_j+1
                 pair = np.stack([np.diag(d1), np.diag(d1, 1)], axis=1)  # (n-1, 2)
-                vals.append(np.einsum("jp,fx->jfpx", pair, dirs).reshape(-1))
+                vals.append(np.einsum("jp,jfx->jfpx", pair, dirs).reshape(-1))
                 radius = p.feed * T[k] * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2) * shrink
                 offs = np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * T[k] * shrink] * 2])
                 lo.append(np.full(len(offs) * (n - 1), -np.inf))
@@ -283,6 +290,28 @@ class WindowLP:
         return lbx, ubx
 
 
+def _region_rows(p: ArcPiece, n: int, origin):
+    """An arc piece's rows: each control point in the regions of the spans it shapes, tightened
+    by LIMIT_MARGIN of the band (coefficients, lower and upper bounds)."""
+    g, lo, hi, ends = p.arc.rows(n)
+    shift = np.einsum("ikx,x->ik", g, origin)
+    room = np.where(ends, 0.0, LIMIT_MARGIN * p.arc.band)  # the arc's ends lie on its end rows
+    return g.reshape(-1), (lo - shift + room).reshape(-1), (hi - shift - room).reshape(-1)
+
+
+def _feed_directions(p: TubeChord, n: int, frame) -> np.ndarray:
+    """Per velocity control point, the feed polygon's facet normals (n-1, nf, 3): turned to the
+    chord, or on an arc piece to the arc's tangent where that point acts."""
+    d, m1, m2 = frame
+    if isinstance(p, ArcPiece):
+        (d, m1), m2 = p.arc.feed_frames(n), p.arc.normal  # (n-1, 3) each
+    else:
+        d, m1 = np.tile(d, (n - 1, 1)), np.tile(m1, (n - 1, 1))
+    m2 = np.broadcast_to(m2, d.shape)
+    turned = FACETS[None, :, :1] * d[:, None] + FACETS[None, :, 1:] * m1[:, None]
+    return np.concatenate([turned, m2[:, None], -m2[:, None]], axis=1)
+
+
 def start_points(state: State, duration: float, n: int) -> np.ndarray:
     """The first three control points that give exactly this position, velocity and acceleration."""
     d1, d2, _ = operators(n)
@@ -296,9 +325,14 @@ def start_points(state: State, duration: float, n: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=512)
-def window_lp(ns: tuple[int, ...], feeds: tuple[bool, ...]) -> WindowLP:
+def window_lp(ns: tuple[int, ...], feeds: tuple[bool, ...], regions: tuple[int, ...] | None = None) -> WindowLP:
     """The LP for a window shape, built once and reused."""
-    return WindowLP(ns, feeds)
+    return WindowLP(ns, feeds, regions or (0,) * len(ns))
+
+
+def region_counts(pieces: list[TubeChord], ns) -> tuple[int, ...]:
+    """``window_lp``'s ``regions``: an arc piece's region rows per control point, else 0."""
+    return tuple(p.arc.rows(n)[0].shape[1] if isinstance(p, ArcPiece) else 0 for p, n in zip(pieces, ns))
 
 
 def release_lps() -> None:

@@ -1,0 +1,164 @@
+"""Convex regions inside a planar circular arc's tolerance band, one per knot span.
+
+An arc is planned as one clamped cubic B-spline with n control points. On knot span s the
+curve lies in the convex hull of control points s .. s+3, so if those four points lie in a
+convex region K_s that lies within the tolerance of the arc, so does the curve on that span.
+K_s is the intersection of half-planes in the arc's plane (angles measured from the arc's start,
+in its direction of travel; c the centre, u(t) the unit vector at angle t, R_in = R - band,
+R_out = R + band):
+
+- the tangent half-plane of the inner circle at the span's middle angle mu_s, u(mu_s).(x - c)
+  >= R_in: it holds no point of the inner disk;
+- the facets u(psi).(x - c) <= R_out cos(delta / 2) of a polygon inscribed in the outer circle
+  (vertices delta apart), for every psi within gamma + delta of mu_s, gamma = acos(R_in / R_out):
+  the tangent half-plane meets the outer disk only within gamma of mu_s, so these facets close
+  the region inside the outer disk, and every vertex of the polygon they bound with the
+  tangent line lies in the outer disk;
+- where that reach (mu_s +- gamma) passes an end of the arc, the radial line through the end,
+  so the region stays within the arc's angles, where the distance to the arc is |rho - R|;
+- where the plane's axis is not pinned (a neighbour moves along it), |n.(x - c)| <= axial, with
+  band^2 + axial^2 <= tol^2.
+
+So every point of K_s is within tol of the arc. Each control point belongs to up to four
+spans and must lie in all of their regions: the union of their rows. The regions' middles
+follow the rest-to-rest control polygon (points on the arc at angles sweep * [0, 0,
+linspace(0, 1, n - 4), 1, 1]), and n is large enough that K_s holds that polygon's points s ..
+s+3 (and the sub-arc between them) with half the band to spare inward: the rest-to-rest plan
+is always feasible. The last control point also keeps within JUNCTION * band of the arc's end.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# The band keeps this share of the tolerance clear: rounding of the rows and the solver's slack.
+BAND_MARGIN = 1e-3
+# Where the plane's axis is free, this share of the tolerance goes to the axial band.
+AXIAL_SHARE = 0.3
+# The rest-to-rest polygon's span reaches at most this share of the band towards the inner circle.
+INWARD_SHARE = 0.5
+# The outer polygon's facets come at most this share of the band inside the outer circle.
+OUTER_SHARE = 0.1
+# The last control point stays within JUNCTION * band of the arc's end, along and across.
+JUNCTION = math.sqrt(0.5)
+# Rows per control point are padded to a multiple of this, so window LPs of similar arcs share a shape.
+ROW_QUANTUM = 4
+
+
+class ArcBand:
+    """The tolerance band of a planar circular arc and its per-span regions."""
+
+    def __init__(self, center, radius: float, e1, e2, sweep: float, tol: float, pinned: bool):
+        self.center = np.asarray(center, dtype=float)
+        self.radius = float(radius)
+        self.e1 = np.asarray(e1, dtype=float)  # unit, centre -> start
+        self.e2 = np.asarray(e2, dtype=float)  # unit, the direction of travel at the start
+        self.normal = np.cross(self.e1, self.e2)
+        self.sweep = float(sweep)  # > 0, rad
+        self.tol = float(tol)
+        self.pinned = pinned  # the coordinate along the normal is held fixed elsewhere
+        usable = tol * (1.0 - BAND_MARGIN)
+        self.axial = 0.0 if pinned else AXIAL_SHARE * usable
+        self.band = math.sqrt(usable * usable - self.axial * self.axial)
+        self.r_in, self.r_out = self.radius - self.band, self.radius + self.band
+        self.gamma = math.acos(self.r_in / self.r_out)
+        self.delta = 2.0 * math.acos(1.0 - OUTER_SHARE * self.band / self.r_out)
+        self._rows: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    @staticmethod
+    def spacing(radius: float, band: float) -> float:
+        """The largest angle between the rest-to-rest polygon's inner points (rad)."""
+        return (2.0 / 3.0) * math.acos(1.0 - INWARD_SHARE * band / radius)
+
+    def points_needed(self) -> int:
+        return 5 + math.ceil(self.sweep / self.spacing(self.radius, self.band))
+
+    def unit(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return np.cos(t)[..., None] * self.e1 + np.sin(t)[..., None] * self.e2
+
+    def tangent(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return -np.sin(t)[..., None] * self.e1 + np.cos(t)[..., None] * self.e2
+
+    def angles(self, n: int) -> np.ndarray:
+        """Angles of the rest-to-rest polygon's control points."""
+        return self.sweep * np.concatenate([[0.0, 0.0], np.linspace(0.0, 1.0, n - 4), [1.0, 1.0]])
+
+    def rest_polygon(self, n: int) -> np.ndarray:
+        """Control points on the arc that the regions are built around."""
+        return self.center + self.radius * self.unit(self.angles(n))
+
+    def region(self, n: int, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """K_s as rows lo <= G x <= hi (absolute coordinates), and which rows pass through an
+        end of the arc (the radial lines there: a solver may not tighten them, the ends lie
+        on them)."""
+        ang = self.angles(n)
+        mu = 0.5 * (ang[s] + ang[s + 3])
+        reach = self.gamma + self.delta
+        fan = np.arange(math.floor((mu - reach) / self.delta), math.ceil((mu + reach) / self.delta) + 1) * self.delta
+        g = [self.unit(mu)[None], self.unit(fan)]
+        lo = [[self.r_in], np.full(len(fan), -np.inf)]
+        hi = [[np.inf], np.full(len(fan), self.r_out * math.cos(0.5 * self.delta))]
+        ends = [False] * (1 + len(fan))
+        if not self.pinned:
+            g.append(self.normal[None])
+            lo.append([-self.axial])
+            hi.append([self.axial])
+            ends.append(False)
+        if mu - self.gamma < 0:
+            g.append(self.tangent(0.0)[None])
+            lo.append([0.0])
+            hi.append([np.inf])
+            ends.append(True)
+        if mu + self.gamma > self.sweep:
+            g.append(self.tangent(self.sweep)[None])
+            lo.append([-np.inf])
+            hi.append([0.0])
+            ends.append(True)
+        g = np.concatenate(g)
+        shift = g @ self.center
+        return g, np.concatenate(lo) + shift, np.concatenate(hi) + shift, np.array(ends)
+
+    def _end_box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        end = self.center + self.radius * self.unit(self.sweep)
+        g = np.stack([self.tangent(self.sweep), self.unit(self.sweep)])
+        r = JUNCTION * self.band
+        at = g @ end
+        return g, at + np.array([-r, -r]), at + np.array([0.0, r]), np.array([True, False])
+
+    def rows(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per control point, the rows of every region it belongs to: G (n, K, 3), lo, hi and
+        the end flags (n, K). Each point's rows are padded with copies of its first to a common K."""
+        if n not in self._rows:
+            per = [[] for _ in range(n)]
+            for s in range(n - 3):
+                reg = self.region(n, s)
+                for i in range(s, s + 4):
+                    per[i].append(reg)
+            per[-1].append(self._end_box())
+            stacked = [_distinct(*(np.concatenate(part) for part in zip(*regs))) for regs in per]
+            k = max(len(table) for table in stacked)
+            k = ROW_QUANTUM * math.ceil(k / ROW_QUANTUM)
+            table = np.stack([np.concatenate([t, np.repeat(t[:1], k - len(t), axis=0)]) for t in stacked])
+            self._rows[n] = (table[..., :3], table[..., 3], table[..., 4], table[..., 5] > 0.5)
+        return self._rows[n]
+
+    def contains(self, ctrl: np.ndarray, slack: float) -> bool:
+        """Whether every control point lies in the regions of all of its spans (within slack)."""
+        g, lo, hi, _ = self.rows(len(ctrl))
+        val = np.einsum("ikx,ix->ik", g, ctrl)
+        return bool(np.all(val >= lo - slack) and np.all(val <= hi + slack))
+
+    def feed_frames(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per velocity control point, the arc's tangent and inward normal where it acts."""
+        ang = self.angles(n)
+        mid = 0.5 * (ang[:-1] + ang[1:])
+        return self.tangent(mid), -self.unit(mid)
+
+
+def _distinct(g, lo, hi, ends) -> np.ndarray:
+    """The rows (g, lo, hi, end flag) without repeats: neighbouring spans share most facets."""
+    return np.unique(np.column_stack([g, lo, hi, ends]), axis=0)
