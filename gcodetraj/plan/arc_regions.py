@@ -1,30 +1,33 @@
 """Convex regions inside a planar circular arc's tolerance band, one per knot span.
 
 An arc is planned as one clamped cubic B-spline with n control points. On knot span s the
-curve lies in the convex hull of control points s .. s+3, so if those four points lie in a
-convex region K_s that lies within the tolerance of the arc, so does the curve on that span.
-K_s is the intersection of half-planes in the arc's plane (angles measured from the arc's start,
-in its direction of travel; c the centre, u(t) the unit vector at angle t, R_in = R - band,
-R_out = R + band):
+curve lies in the convex hull of control points s .. s+3, so if those four points lie in one
+convex set within the tolerance of the arc, so does the curve on that span. In the arc's plane
+(angles from the arc's start in its direction of travel, c the centre, u(t) the unit vector at
+angle t, R_in = R - band, R_out = R + band) that set is
 
-- the tangent half-plane of the inner circle at the span's middle angle mu_s, u(mu_s).(x - c)
-  >= R_in: it holds no point of the inner disk;
-- the facets u(psi).(x - c) <= R_out cos(delta / 2) of a polygon inscribed in the outer circle
-  (vertices delta apart), for every psi within gamma + delta of mu_s, gamma = acos(R_in / R_out):
-  the tangent half-plane meets the outer disk only within gamma of mu_s, so these facets close
-  the region inside the outer disk, and every vertex of the polygon they bound with the
-  tangent line lies in the outer disk;
-- where that reach (mu_s +- gamma) passes an end of the arc, the radial line through the end,
-  so the region stays within the arc's angles, where the distance to the arc is |rho - R|;
-- where the plane's axis is not pinned (a neighbour moves along it), |n.(x - c)| <= axial, with
-  band^2 + axial^2 <= tol^2.
+    K_s = H_s ∩ D ∩ W_s (∩ A),
 
-So every point of K_s is within tol of the arc. Each control point belongs to up to four
-spans and must lie in all of their regions: the union of their rows. The regions' middles
-follow the rest-to-rest control polygon (points on the arc at angles sweep * [0, 0,
-linspace(0, 1, n - 4), 1, 1]), and n is large enough that K_s holds that polygon's points s ..
-s+3 (and the sub-arc between them) with half the band to spare inward: the rest-to-rest plan
-is always feasible. The last control point also keeps within JUNCTION * band of the arc's end.
+- H_s: the tangent half-plane of the inner circle at the span's middle angle mu_s,
+  u(mu_s).(x - c) >= R_in: it holds no point of the inner disk;
+- D: the outer disk |x - c| <= R_out;
+- W_s: where H_s ∩ D reaches past an end of the arc (it reaches gamma = acos(R_in / R_out)
+  either side of mu_s), the half-plane beyond the radial line through that end, so that K_s
+  stays within the arc's angles, where the distance to the arc is |rho - R|;
+- A: where the plane's axis is not pinned (a neighbour moves along it), the slab
+  |n.(x - c)| <= axial, with band^2 + axial^2 <= tol^2.
+
+So every point of K_s is within tol of the arc, and the curve on span s too. A control point
+shapes up to four spans and must lie in all of their K_s: it gets their tangent rows, their end
+rows, and in place of D the facets u(psi).(x - c) <= R_out cos(delta / 2) of a polygon inscribed
+in the outer circle (vertices delta apart) over the angles its tangent half-planes leave inside
+D, from gamma + delta before the last middle to gamma + delta after the first. Those facets
+close the polygon, and each of its vertices (tangent line meets tangent line or chord, or a
+chord's end on the circle) lies in D: the point is in D. The middles follow the rest-to-rest
+control polygon (points on the arc at angles sweep * [0, 0, linspace(0, 1, n - 4), 1, 1]), and
+n is large enough that H_s holds that polygon's points s .. s+3 (and the sub-arc between them)
+with half the band to spare inward: the rest-to-rest plan is always feasible. The last control
+point also keeps within JUNCTION * band of the arc's end, along and across.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ AXIAL_SHARE = 0.3
 # The rest-to-rest polygon's span reaches at most this share of the band towards the inner circle.
 INWARD_SHARE = 0.5
 # The outer polygon's facets come at most this share of the band inside the outer circle.
-OUTER_SHARE = 0.1
+OUTER_SHARE = 0.25
 # The last control point stays within JUNCTION * band of the arc's end, along and across.
 JUNCTION = math.sqrt(0.5)
 # Rows per control point are padded to a multiple of this, so window LPs of similar arcs share a shape.
@@ -91,58 +94,66 @@ class ArcBand:
         """Control points on the arc that the regions are built around."""
         return self.center + self.radius * self.unit(self.angles(n))
 
-    def region(self, n: int, s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """K_s as rows lo <= G x <= hi (absolute coordinates), and which rows pass through an
-        end of the arc (the radial lines there: a solver may not tighten them, the ends lie
-        on them)."""
+    def middles(self, n: int) -> np.ndarray:
+        """mu_s of every knot span: the middle of the rest-to-rest polygon's points s .. s+3."""
         ang = self.angles(n)
-        mu = 0.5 * (ang[s] + ang[s + 3])
-        reach = self.gamma + self.delta
-        fan = np.arange(math.floor((mu - reach) / self.delta), math.ceil((mu + reach) / self.delta) + 1) * self.delta
-        g = [self.unit(mu)[None], self.unit(fan)]
-        lo = [[self.r_in], np.full(len(fan), -np.inf)]
-        hi = [[np.inf], np.full(len(fan), self.r_out * math.cos(0.5 * self.delta))]
-        ends = [False] * (1 + len(fan))
+        return 0.5 * (ang[:-3] + ang[3:])
+
+    def point_rows(self, n: int, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Control point j's rows lo <= G x <= hi (absolute coordinates) and which of them pass
+        through an end of the arc (a solver may not tighten those: the ends lie on them).
+
+        The tangent rows of the first and last span j shapes (for a point of the outer disk,
+        u(mu).(x - c) = rho cos(theta - mu) is at least its smaller end value between them); the outer facets over the angles those
+        tangent half-planes leave inside the outer disk (gamma + delta beyond the last middle
+        and before the first: with them the polygon is closed and each vertex is in the disk,
+        see the module notes); the end rows; the axial rows."""
+        mu = self.middles(n)[max(0, j - 3): min(j, n - 4) + 1]
+        mu = np.unique([mu.min(), mu.max()])  # x.u(mu) is concave in between: the rest hold too
+        lo_ang, hi_ang = mu.max() - self.gamma - self.delta, mu.min() + self.gamma + self.delta
+        fan = np.arange(math.floor(lo_ang / self.delta), math.ceil(hi_ang / self.delta) + 1) * self.delta
+        g = [self.unit(mu), self.unit(fan)]
+        lo = [np.full(len(mu), self.r_in), np.full(len(fan), -np.inf)]
+        hi = [np.full(len(mu), np.inf), np.full(len(fan), self.r_out * math.cos(0.5 * self.delta))]
+        ends = [np.zeros(len(mu) + len(fan), bool)]
         if not self.pinned:
             g.append(self.normal[None])
             lo.append([-self.axial])
             hi.append([self.axial])
-            ends.append(False)
-        if mu - self.gamma < 0:
+            ends.append([False])
+        if mu.min() - self.gamma < 0:  # some span here reaches back past the start
             g.append(self.tangent(0.0)[None])
             lo.append([0.0])
             hi.append([np.inf])
-            ends.append(True)
-        if mu + self.gamma > self.sweep:
+            ends.append([True])
+        if mu.max() + self.gamma > self.sweep:
             g.append(self.tangent(self.sweep)[None])
             lo.append([-np.inf])
             hi.append([0.0])
-            ends.append(True)
+            ends.append([True])
+        if j == n - 1:  # the junction: near the arc's end, along and across
+            r = JUNCTION * self.band
+            g.append(self.tangent(self.sweep)[None])
+            lo.append([-r])
+            hi.append([0.0])
+            ends.append([True])
+            g.append(self.unit(self.sweep)[None])
+            lo.append([self.radius - r])
+            hi.append([self.radius + r])
+            ends.append([False])
         g = np.concatenate(g)
         shift = g @ self.center
-        return g, np.concatenate(lo) + shift, np.concatenate(hi) + shift, np.array(ends)
-
-    def _end_box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        end = self.center + self.radius * self.unit(self.sweep)
-        g = np.stack([self.tangent(self.sweep), self.unit(self.sweep)])
-        r = JUNCTION * self.band
-        at = g @ end
-        return g, at + np.array([-r, -r]), at + np.array([0.0, r]), np.array([True, False])
+        return g, np.concatenate(lo) + shift, np.concatenate(hi) + shift, np.concatenate(ends)
 
     def rows(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Per control point, the rows of every region it belongs to: G (n, K, 3), lo, hi and
-        the end flags (n, K). Each point's rows are padded with copies of its first to a common K."""
+        """``point_rows`` of every control point: G (n, K, 3), lo, hi and the end flags (n, K),
+        each point's rows padded with free rows to a common K."""
         if n not in self._rows:
-            per = [[] for _ in range(n)]
-            for s in range(n - 3):
-                reg = self.region(n, s)
-                for i in range(s, s + 4):
-                    per[i].append(reg)
-            per[-1].append(self._end_box())
-            stacked = [_distinct(*(np.concatenate(part) for part in zip(*regs))) for regs in per]
+            stacked = [np.column_stack(self.point_rows(n, j)) for j in range(n)]
             k = max(len(table) for table in stacked)
             k = ROW_QUANTUM * math.ceil(k / ROW_QUANTUM)
-            table = np.stack([np.concatenate([t, np.repeat(t[:1], k - len(t), axis=0)]) for t in stacked])
+            free = np.array([[0.0, 0.0, 0.0, -np.inf, np.inf, 0.0]])
+            table = np.stack([np.concatenate([t, np.repeat(free, k - len(t), axis=0)]) for t in stacked])
             self._rows[n] = (table[..., :3], table[..., 3], table[..., 4], table[..., 5] > 0.5)
         return self._rows[n]
 
@@ -158,7 +169,3 @@ class ArcBand:
         mid = 0.5 * (ang[:-1] + ang[1:])
         return self.tangent(mid), -self.unit(mid)
 
-
-def _distinct(g, lo, hi, ends) -> np.ndarray:
-    """The rows (g, lo, hi, end flag) without repeats: neighbouring spans share most facets."""
-    return np.unique(np.column_stack([g, lo, hi, ends]), axis=0)

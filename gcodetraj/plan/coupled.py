@@ -42,6 +42,9 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 # Interpolation steps from the optimistic durations (0) towards the safe ones (1).
 LADDER = (0.0, 0.35, 0.7, 0.9)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
+# A window also ends once it holds this many control points: arc pieces have many, and HiGHS
+# took up to seconds on windows of 150 points at 0.01 mm (12 chords of 7 points were the most).
+WINDOW_POINTS = 96
 EXACT_SLACK = CHECK_SLACK  # the exact post-solve check: float rounding only
 # After a feasible rung, piece 1's duration is scaled down: first guess, step, floor, LP budget.
 # The reference sits 5-20 % above what the LP allows where corners or short moves slow it.
@@ -227,19 +230,22 @@ class _Horizon:
         """Index after the window's last piece: covers the stopping distance, ends at a stop."""
         v, a, j = self.caps[k]
         need = STOP_MARGIN * reference.speed_change_distance(v, 0.0, a, j)
-        end, covered = k, 0.0
+        end, covered, points = k, 0.0, 0
         while end < len(self.pieces):
             covered += self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
+            points += self.ns[end]
             end += 1
             if self.pieces[end - 1].stop_after:
                 break
-            if end - k >= max(at_least, 2) and (covered >= need or end - k >= self.max_window):
+            full = end - k >= self.max_window or points >= WINDOW_POINTS
+            if end - k >= max(at_least, 2) and (covered >= need or full):
                 break
         return end
 
     def capped(self, k: int, end: int) -> bool:
         """Whether the window was cut at max_window short of the stopping distance."""
-        return end - k >= self.max_window and not self.pieces[end - 1].stop_after and end < len(self.pieces)
+        full = end - k >= self.max_window or sum(self.ns[k:end]) >= WINDOW_POINTS
+        return full and not self.pieces[end - 1].stop_after and end < len(self.pieces)
 
     def reference_durations(self, win: list[TubeChord], ks: range, v_start: float) -> np.ndarray:
         caps = [self.caps[k] for k in ks]

@@ -33,7 +33,7 @@ CORNER_ANGLE = 1e-3
 # An arc piece turns at most this much and has at most this many control points; longer arcs
 # are split into equal arc pieces. Arcs that one chord already covers stay chords.
 ARC_MAX_SWEEP = 0.5 * math.pi
-ARC_MAX_POINTS = 48
+ARC_MAX_POINTS = 16
 
 
 @dataclass

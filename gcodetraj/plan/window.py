@@ -35,6 +35,9 @@ OCTAGON = math.cos(math.pi / 8)
 # failed and the duration search moves on.
 HIGHS_OPTIONS = {"output_flag": False, "threads": 1, "simplex_scale_strategy": 0,
                  "simplex_iteration_limit": 1000}
+# An arc piece's region rows are many nearly parallel facets: without HiGHS's scaling the
+# simplex stalls on them (10 s and no answer on a tut.ngc window at 0.01 mm, 17 ms with it).
+ARC_HIGHS_OPTIONS = {"simplex_scale_strategy": 1, "presolve": "off"}
 # A junction point within JUNCTION*r along and across the chord end is within r of the vertex,
 # so the programmed corner is never cut by more than the tolerance.
 JUNCTION = math.sqrt(0.5)
@@ -67,6 +70,13 @@ class ChordSpline:
 def operators(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     knots = clamped_knots(DEGREE, n)
     return tuple(np.asarray(derivative_operator(knots, DEGREE, r)) for r in (1, 2, 3))
+
+
+@lru_cache(maxsize=None)
+def _bands(n: int, r: int) -> np.ndarray:
+    """The r-th derivative operator's nonzeros: row j acts on points j .. j+r only, (n-r, r+1)."""
+    op = operators(n)[r - 1]
+    return np.stack([np.diagonal(op, o) for o in range(r + 1)], axis=1)
 
 
 def _feed_facets() -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +144,7 @@ class WindowLP:
         sp = ca.Sparsity.triplet(base, self.nx, (uniq % base).tolist(), (uniq // base).tolist())
         self.solver = ca.conic(
             "window", "highs", {"h": ca.Sparsity(self.nx, self.nx), "a": sp},
-            {"error_on_fail": False, "highs": HIGHS_OPTIONS},
+            {"error_on_fail": False, "highs": HIGHS_OPTIONS | (ARC_HIGHS_OPTIONS if any(regions) else {})},
         )
 
     def points(self, k: int) -> np.ndarray:
@@ -164,9 +174,11 @@ class WindowLP:
         if kind in ("tube", "region"):  # rows per point, each touching the point's 3 coordinates
             per = 5 if kind == "tube" else self.regions[k]
             return np.repeat(np.arange(per * n), 3), np.repeat(idx, per, axis=0).reshape(-1)
-        if kind.startswith("lim"):  # per axis, each derivative control point over all points
-            m = n - int(kind[3])
-            return np.repeat(np.arange(3 * m), n), np.concatenate([idx[:, ax] for ax in range(3) for _ in range(m)])
+        if kind.startswith("lim"):  # per axis, derivative control point j over points j .. j+r
+            r = int(kind[3])
+            m = n - r
+            band = idx[np.arange(m)[:, None] + np.arange(r + 1)]  # (m, r+1, 3)
+            return np.repeat(np.arange(3 * m), r + 1), np.concatenate([band[..., ax].reshape(-1) for ax in range(3)])
         if kind == "feed":  # velocity control point j touches points j and j+1 only
             nf = len(FACETS) + 2
             r = np.repeat(np.arange((n - 1) * nf), 6)
@@ -199,11 +211,11 @@ class WindowLP:
                 hi.append(th)
             elif kind.startswith("lim"):  # rows scaled to bounds of +-1 for the solver
                 r = int(kind[3])
-                op = (d1, d2, d3)[r - 1]
+                band = _bands(n, r)
                 lim = (vmax, amax, jmax)[r - 1] * T[k] ** r
-                vals.append((op.reshape(1, -1) / lim[:, None]).reshape(-1))
-                lo.append(np.full(3 * op.shape[0], -shrink))
-                hi.append(np.full(3 * op.shape[0], shrink))
+                vals.append((band.reshape(1, -1) / lim[:, None]).reshape(-1))
+                lo.append(np.full(3 * band.shape[0], -shrink))
+                hi.append(np.full(3 * band.shape[0], shrink))
             elif kind == "feed":
                 dirs = _feed_directions(p, n, fr[k])  # (n-1, nf, 3)
                 # row (j, f): D1[j, j] dirs[j, f] . Q_j + D1[j, j+1] dirs[j, f] . Q_j+1
