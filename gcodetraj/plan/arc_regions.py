@@ -161,7 +161,9 @@ class ArcBand:
         """Whether every control point lies in the regions of all of its spans (within slack)."""
         g, lo, hi, _ = self.rows(len(ctrl))
         val = np.einsum("ikx,ix->ik", g, ctrl)
-        return bool(np.all(val >= lo - slack) and np.all(val <= hi + slack))
+        # a pinned axis has no rows (the LP fixes that coordinate): it must be the arc's own
+        off_plane = np.abs((ctrl - self.center) @ self.normal) if self.pinned else np.zeros(len(ctrl))
+        return bool(np.all(val >= lo - slack) and np.all(val <= hi + slack) and np.all(off_plane <= slack))
 
     def feed_frames(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Per velocity control point, the arc's tangent and inward normal where it acts."""
