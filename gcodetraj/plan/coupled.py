@@ -44,7 +44,7 @@ LADDER = (0.0, 0.35, 0.7, 0.9)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
 # A window also ends once it holds this many control points: arc pieces have many, and HiGHS
 # took up to seconds on windows of 150 points at 0.01 mm (12 chords of 7 points were the most).
-WINDOW_POINTS = 96
+WINDOW_POINTS = 64
 EXACT_SLACK = CHECK_SLACK  # the exact post-solve check: float rounding only
 # After a feasible rung, piece 1's duration is scaled down: first guess, step, floor, LP budget.
 # The reference sits 5-20 % above what the LP allows where corners or short moves slow it.

@@ -35,9 +35,6 @@ OCTAGON = math.cos(math.pi / 8)
 # failed and the duration search moves on.
 HIGHS_OPTIONS = {"output_flag": False, "threads": 1, "simplex_scale_strategy": 0,
                  "simplex_iteration_limit": 1000}
-# An arc piece's region rows are many nearly parallel facets: without HiGHS's scaling the
-# simplex stalls on them (10 s and no answer on a tut.ngc window at 0.01 mm, 17 ms with it).
-ARC_HIGHS_OPTIONS = {"simplex_scale_strategy": 1, "presolve": "off"}
 # A junction point within JUNCTION*r along and across the chord end is within r of the vertex,
 # so the programmed corner is never cut by more than the tolerance.
 JUNCTION = math.sqrt(0.5)
@@ -144,7 +141,7 @@ class WindowLP:
         sp = ca.Sparsity.triplet(base, self.nx, (uniq % base).tolist(), (uniq // base).tolist())
         self.solver = ca.conic(
             "window", "highs", {"h": ca.Sparsity(self.nx, self.nx), "a": sp},
-            {"error_on_fail": False, "highs": HIGHS_OPTIONS | (ARC_HIGHS_OPTIONS if any(regions) else {})},
+            {"error_on_fail": False, "highs": HIGHS_OPTIONS},
         )
 
     def points(self, k: int) -> np.ndarray:
