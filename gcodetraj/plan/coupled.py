@@ -42,8 +42,9 @@ from gcodetraj.trajectory import Trajectory, TrajectoryPiece
 # Interpolation steps from the optimistic durations (0) towards the safe ones (1).
 LADDER = (0.0, 0.35, 0.7, 0.9)
 STOP_MARGIN = 1.15  # window covers this multiple of the stopping distance
-# A window also ends once it holds this many control points: arc pieces have many, and HiGHS
-# took up to seconds on windows of 150 points at 0.01 mm (12 chords of 7 points were the most).
+# A window with an arc piece also ends once it holds this many control points: arc pieces have
+# many, and HiGHS took up to seconds on windows of 150 points at 0.01 mm (12 chords of 7 points,
+# the most a window of chords has at tight tolerances, took tens of ms).
 WINDOW_POINTS = 64
 EXACT_SLACK = CHECK_SLACK  # the exact post-solve check: float rounding only
 # After a feasible rung, piece 1's duration is scaled down: first guess, step, floor, LP budget.
@@ -215,6 +216,7 @@ class _Horizon:
         self.lim = config.limits.to_limits()
         self.caps = [path_caps(p, self.lim) for p in pieces]
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
+        self.arcs = np.concatenate([[0], np.cumsum([isinstance(p, ArcPiece) for p in pieces])])  # arc pieces before k
 
     def points(self, p: TubeChord, most: int) -> int:
         """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
@@ -230,22 +232,26 @@ class _Horizon:
         """Index after the window's last piece: covers the stopping distance, ends at a stop."""
         v, a, j = self.caps[k]
         need = STOP_MARGIN * reference.speed_change_distance(v, 0.0, a, j)
-        end, covered, points = k, 0.0, 0
+        end, covered = k, 0.0
         while end < len(self.pieces):
             covered += self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
-            points += self.ns[end]
             end += 1
             if self.pieces[end - 1].stop_after:
                 break
-            full = end - k >= self.max_window or points >= WINDOW_POINTS
-            if end - k >= max(at_least, 2) and (covered >= need or full):
+            if end - k >= max(at_least, 2) and (covered >= need or self.full(k, end)):
                 break
         return end
 
     def capped(self, k: int, end: int) -> bool:
-        """Whether the window was cut at max_window short of the stopping distance."""
-        full = end - k >= self.max_window or sum(self.ns[k:end]) >= WINDOW_POINTS
-        return full and not self.pieces[end - 1].stop_after and end < len(self.pieces)
+        """Whether the window was cut full (see ``full``) short of the stopping distance."""
+        return self.full(k, end) and not self.pieces[end - 1].stop_after and end < len(self.pieces)
+
+    def full(self, k: int, end: int) -> bool:
+        """Whether pieces k .. end-1 fill a window: max_window pieces, or with an arc piece
+        among them WINDOW_POINTS control points."""
+        if end - k >= self.max_window:
+            return True
+        return self.arcs[end] > self.arcs[k] and sum(self.ns[k:end]) >= WINDOW_POINTS
 
     def reference_durations(self, win: list[TubeChord], ks: range, v_start: float) -> np.ndarray:
         caps = [self.caps[k] for k in ks]
