@@ -69,13 +69,6 @@ def operators(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(np.asarray(derivative_operator(knots, DEGREE, r)) for r in (1, 2, 3))
 
 
-@lru_cache(maxsize=None)
-def _bands(n: int, r: int) -> np.ndarray:
-    """The r-th derivative operator's nonzeros: row j acts on points j .. j+r only, (n-r, r+1)."""
-    op = operators(n)[r - 1]
-    return np.stack([np.diagonal(op, o) for o in range(r + 1)], axis=1)
-
-
 def _feed_facets() -> tuple[np.ndarray, np.ndarray]:
     """Facet normals (cos, sin) and offsets of the polygon inscribed in the unit circle."""
     ang = np.concatenate([FEED_ANGLES, -FEED_ANGLES[1:-1][::-1]])
@@ -171,11 +164,9 @@ class WindowLP:
         if kind in ("tube", "region"):  # rows per point, each touching the point's 3 coordinates
             per = 5 if kind == "tube" else self.regions[k]
             return np.repeat(np.arange(per * n), 3), np.repeat(idx, per, axis=0).reshape(-1)
-        if kind.startswith("lim"):  # per axis, derivative control point j over points j .. j+r
-            r = int(kind[3])
-            m = n - r
-            band = idx[np.arange(m)[:, None] + np.arange(r + 1)]  # (m, r+1, 3)
-            return np.repeat(np.arange(3 * m), r + 1), np.concatenate([band[..., ax].reshape(-1) for ax in range(3)])
+        if kind.startswith("lim"):  # per axis, each derivative control point over all points
+            m = n - int(kind[3])
+            return np.repeat(np.arange(3 * m), n), np.concatenate([idx[:, ax] for ax in range(3) for _ in range(m)])
         if kind == "feed":  # velocity control point j touches points j and j+1 only
             nf = len(FACETS) + 2
             r = np.repeat(np.arange((n - 1) * nf), 6)
@@ -208,11 +199,11 @@ class WindowLP:
                 hi.append(th)
             elif kind.startswith("lim"):  # rows scaled to bounds of +-1 for the solver
                 r = int(kind[3])
-                band = _bands(n, r)
+                op = (d1, d2, d3)[r - 1]
                 lim = (vmax, amax, jmax)[r - 1] * T[k] ** r
-                vals.append((band.reshape(1, -1) / lim[:, None]).reshape(-1))
-                lo.append(np.full(3 * band.shape[0], -shrink))
-                hi.append(np.full(3 * band.shape[0], shrink))
+                vals.append((op.reshape(1, -1) / lim[:, None]).reshape(-1))
+                lo.append(np.full(3 * op.shape[0], -shrink))
+                hi.append(np.full(3 * op.shape[0], shrink))
             elif kind == "feed":
                 dirs = _feed_directions(p, n, fr[k])  # (n-1, nf, 3)
                 # row (j, f): D1[j, j] dirs[j, f] . Q_j + D1[j, j+1] dirs[j, f] . Q_j+1
