@@ -23,11 +23,11 @@ def run(*args):
 
 @pytest.fixture(scope="module")
 def compiled(tmp_path_factory):
-    """Tables of both samples at 0.2 mm and 0.001 mm, with their reports."""
+    """Tables of both samples (they have arcs) at 0.2, 0.01 and 0.001 mm, with their reports."""
     out = {}
     tmp = tmp_path_factory.mktemp("tables")
     for name in ("tut", "pocket"):
-        for tol in (0.2, 0.001):
+        for tol in (0.2, 0.01, 0.001):
             table = tmp / f"{name}-{tol}.csv"
             report = tmp / f"{name}-{tol}.json"
             res = run("compile", SAMPLES / f"{name}.ngc", "-o", table, "--tol", tol, "--report", report, *LIMITS)
@@ -37,7 +37,7 @@ def compiled(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", ["tut", "pocket"])
-@pytest.mark.parametrize("tol", [0.2, 0.001])
+@pytest.mark.parametrize("tol", [0.2, 0.01, 0.001])
 def test_sample_tables_pass_verify(compiled, name, tol):
     table, report = compiled[name, tol]
     res = run("verify", SAMPLES / f"{name}.ngc", table, "--tol", tol, *LIMITS)
