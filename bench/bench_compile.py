@@ -13,8 +13,10 @@ All with v 80, a 500, j 10000 per axis (mm/s, mm/s^2, mm/s^3). Printed:
 - cam: a 5000-move CAM-style program of tiny G1 moves (written here, deterministic) at 0.01 mm,
   blocks per second of compile wall time (plan + sample + dense check), and with --scaling the
   planning time alone at 1000 / 5000 / 20000 moves (it should grow linearly).
-Every compile passes the dense check (compile_program raises otherwise). Wall times depend on
-the machine's load; compare runs made back to back.
+Every compile passes the dense check (compile_program raises otherwise). Each table also gives
+the LP solves (deterministic, the planning cost independent of the load) and per tolerance the
+sums of motion, LPs and compile wall and CPU time. Wall times depend on the machine's load;
+compare runs made back to back.
 """
 
 from __future__ import annotations
@@ -70,20 +72,40 @@ def compiled(path: Path, tol: float, start=(0.0, 0.0, 0.0)) -> dict:
     r = compile_program(str(path), config_for(tol), start=start).report
     return {"motion": r["motion_time_s"], "wall": time.perf_counter() - t0, "cpu": time.process_time() - c0,
             "dev": r["max_contour_error_ratio"], "fallbacks": len(r["solver"]["fallbacks"]),
+            "lps": r["solver"].get("lp_solves", 0),
             "worst": max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))}
+
+
+class Totals:
+    """Motion, LP solves and compile wall and CPU time summed per tolerance."""
+
+    def __init__(self):
+        self.by_tol: dict[float, list[float]] = {}
+
+    def add(self, tol: float, row: dict) -> None:
+        t = self.by_tol.setdefault(tol, [0.0, 0, 0.0, 0.0])
+        for i, key in enumerate(("motion", "lps", "wall", "cpu")):
+            t[i] += row[key]
+
+    def show(self) -> None:
+        for tol, (motion, lps, wall, cpu) in self.by_tol.items():
+            print(f"  total at {tol:g}: motion {motion:.3f} s, {lps} LPs, compile wall {wall:.2f} s, cpu {cpu:.2f} s")
 
 
 def peers(tmp: Path) -> None:
     print("peers: coupled motion vs OMG-tools (s)")
-    print(f"  {'program':<14} {'tol':>5} {'coupled':>8} {'OMG':>6} {'ratio':>6} {'wall':>6} {'dev/tol':>7}")
+    print(f"  {'program':<14} {'tol':>5} {'coupled':>8} {'OMG':>6} {'ratio':>6} {'wall':>6} {'LPs':>6} {'dev/tol':>7}")
+    total = Totals()
     for name, text, start, omg in PEERS:
         path = ROOT / "samples" / "pocket.ngc" if text is None else tmp / f"{name}.ngc"
         if text is not None:
             path.write_text(text)
         for tol, ref in zip((0.2, 0.01), omg):
             row = compiled(path, tol, start)
+            total.add(tol, row)
             print(f"  {name:<14} {tol:>5g} {row['motion']:8.3f} {ref:6.3f} {row['motion'] / ref:6.3f} "
-                  f"{row['wall']:6.2f} {row['dev']:7.3f}")
+                  f"{row['wall']:6.2f} {row['lps']:>6} {row['dev']:7.3f}")
+    total.show()
     print(f"    $ gcodetraj compile samples/pocket.ngc --start 3,0,0 {LIM_FLAGS} --tol 0.2 (square and "
           "line-arc-line: SQUARE, LINE_ARC_LINE in bench/bench_compile.py)")
 
@@ -91,19 +113,22 @@ def peers(tmp: Path) -> None:
 def samples(tols) -> None:
     print("samples: coupled vs exact mode motion (s), compile wall (s)")
     print(f"  {'program':<12} {'tol':>6} {'coupled':>8} {'exact':>8} {'c/e':>6} {'wall':>7} {'wall/motion':>11} "
-          f"{'dev/tol':>7} {'fallbacks':>9}")
+          f"{'LPs':>6} {'dev/tol':>7} {'fallbacks':>9}")
     tut = {}
+    total = Totals()
     for name in SAMPLES:
         path = ROOT / "samples" / name
         for tol in tols:
             row = compiled(path, tol)
+            total.add(tol, row)
             exact = plan_exact(load_program(str(path)), config_for(tol)).trajectory.duration
             flag = "" if row["motion"] <= exact * (1 + 1e-9) else "  SLOWER THAN EXACT"
             print(f"  {name:<12} {tol:>6g} {row['motion']:8.3f} {exact:8.3f} {row['motion'] / exact:6.3f} "
-                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['dev']:7.3f} "
+                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['lps']:>6} {row['dev']:7.3f} "
                   f"{row['fallbacks']:>9}{flag}")
             if name == "tut.ngc":
                 tut[tol] = row["motion"]
+    total.show()
     if 0.001 in tut and 0.2 in tut:
         print(f"  tut 0.001 / 0.2 mm motion: {tut[0.001] / tut[0.2]:.3f} (aim <= 1.25)")
     print(f"    $ gcodetraj compile samples/NAME {LIM_FLAGS} --tol TOL [--mode exact] --report r.json")
@@ -115,7 +140,7 @@ def cam(tmp: Path, scaling: bool) -> None:
     row = compiled(path, 0.01)
     print(f"cam5000 at 0.01 mm: motion {row['motion']:.3f} s, wall {row['wall']:.2f} s "
           f"({5000 / row['wall']:.1f} blocks/s), cpu {row['cpu']:.2f} s ({5000 / row['cpu']:.1f} blocks/cpu-s), "
-          f"dev/tol {row['dev']:.3f}, worst limit {row['worst']:.4f}, fallbacks {row['fallbacks']}")
+          f"{row['lps']} LPs, dev/tol {row['dev']:.3f}, worst limit {row['worst']:.4f}, fallbacks {row['fallbacks']}")
     print("    $ python -c 'from bench.bench_compile import cam_program; print(cam_program(), end=\"\")' "
           f"> cam5000.ngc && gcodetraj compile cam5000.ngc {LIM_FLAGS} --tol 0.01")
     if not scaling:

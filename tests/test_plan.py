@@ -7,9 +7,11 @@ import pytest
 
 from gcodetraj.config import MachineConfig, PlannerOptions
 from gcodetraj.emit.sample import sample
+from gcodetraj.gcode.interpret import interpret
+from gcodetraj.gcode.parse import parse_program
 from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
 from gcodetraj.geometry.line import Line
-from gcodetraj.plan import coupled
+from gcodetraj.plan import coupled, window
 from gcodetraj.plan.coupled import _exact_ok, plan_coupled, rest_to_rest
 from gcodetraj.plan.pieces import TubeChord, build_pieces
 from gcodetraj.plan.window import ChordSpline, operators
@@ -100,7 +102,10 @@ def test_fallback_when_every_solve_fails(monkeypatch):
         def solve(self, *args, **kwargs):
             return None
 
-    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds: Failing())
+        def step(self, *args, **kwargs):  # the sequential LP's step fails too
+            return None
+
+    monkeypatch.setattr(coupled, "window_lp", lambda ns, feeds, timed=False: Failing())
     monkeypatch.setattr(coupled.ExactRun, "faster_than", lambda self, time: None)  # the safe plan is kept
     segs = polyline(ZIGZAG)
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
@@ -109,7 +114,9 @@ def test_fallback_when_every_solve_fails(monkeypatch):
 
 
 def test_tightening_shortens_and_keeps_limits(monkeypatch):
-    """Shortening piece 1 after the first feasible rung beats the rung, within every limit."""
+    """Shortening piece 1 after the first feasible rung beats the rung, within every limit (the
+    plain duration search, without the sequential LP that replaces it on short runs)."""
+    monkeypatch.setattr(coupled, "STEP_MAX_PIECES", 0)
     segs = polyline(ZIGZAG)
     prog = Program("z.nc", segs[0].start, segs)
     config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
@@ -258,3 +265,72 @@ def test_feed_rows_left_out_are_checked(monkeypatch):
     assert np.linalg.norm(tab.v, axis=1).max() > 19.0
     assert res.stats.lp_solves > plain.stats.lp_solves  # solved again with the rows
     assert res.trajectory.duration == pytest.approx(plain.trajectory.duration, rel=1e-6)
+
+
+LINE_ARC_LINE = "G21 G90 G17\nG1 X50 Y0 F99999\nG3 X60 Y10 I0 J10\nG1 X60 Y50\nM2\n"
+
+
+def line_arc_line():
+    prog = interpret(parse_program(LINE_ARC_LINE, "lal.nc"), "lal.nc")
+    return prog, [it for it in prog.items if hasattr(it, "at")]
+
+
+def test_duration_step_keeps_only_confirmed_plans():
+    """A step is a proposal: what the fixed-duration LP (attempt) rejects is never returned, a
+    rejected proposal is halved once, and the result is never slower than its start."""
+    base = [ChordSpline(np.zeros((7, 3)), 1.0), ChordSpline(np.zeros((7, 3)), 2.0)]
+    returned = []
+
+    def attempt_from(least):
+        def attempt(t):  # feasible while the window keeps at least `least` of its time
+            out = [ChordSpline(np.zeros((7, 3)), float(x)) for x in t] if t.sum() >= least * 3.0 else None
+            returned.append(out)
+            return out
+        return attempt
+
+    def step(sol):  # proposes the whole trust region
+        return 0.7 * np.array([s.duration for s in sol])
+
+    assert coupled._duration_step(base, step, attempt_from(0.9)) is base  # 0.7 and 0.85 rejected
+    out = coupled._duration_step(base, step, attempt_from(0.8))
+    assert any(out is r for r in returned) and sum(s.duration for s in out) == pytest.approx(0.85 * 3.0)
+    assert coupled._duration_step(base, lambda sol: 1.1 * np.array([1.0, 2.0]), attempt_from(0.0)) is base
+    assert coupled._duration_step(base, lambda sol: None, attempt_from(0.0)) is base
+
+
+def test_optimistic_steps_are_caught_by_the_exact_check(monkeypatch):
+    """A step that proposes durations far too short (a broken linearisation) never reaches the
+    table: its confirmation fails and the plan still holds every limit and the tolerance."""
+    prog, segs = line_arc_line()
+    config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
+    good = plan_coupled(prog, config)
+    monkeypatch.setattr(window.WindowLP, "step",
+                        lambda self, pieces, sol, *a, **k: 0.3 * np.array([s.duration for s in sol]))
+    res, _ = check(prog, segs, 0.2, config)
+    assert res.trajectory.duration > good.trajectory.duration
+
+
+def test_timed_windows_are_never_slower_than_their_start(monkeypatch):
+    """Every window's duration step returns a plan the fixed-duration LP and the exact check
+    accepted (or its start), never longer than its start; and on the line-arc-line at 0.2 mm the
+    plan beats the plain duration search (1.807 s before, OMG-tools 1.546 s)."""
+    prog, segs = line_arc_line()
+    config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
+    real = coupled._duration_step
+    seen = []
+
+    def recorded(sol, step, attempt):
+        accepted = []
+        out = real(sol, step, lambda t: accepted.append(attempt(t)) or accepted[-1])
+        seen.append((sol, out, accepted))
+        return out
+
+    monkeypatch.setattr(coupled, "_duration_step", recorded)
+    res, _ = check(prog, segs, 0.2, config)
+    assert seen and any(out is not sol for sol, out, _ in seen)
+    for sol, out, accepted in seen:
+        assert out is sol or any(out is a for a in accepted)
+        assert sum(s.duration for s in out) <= sum(s.duration for s in sol)
+    monkeypatch.setattr(coupled, "STEP_MAX_PIECES", 0)
+    plain = plan_coupled(prog, config)
+    assert res.trajectory.duration < 0.95 * plain.trajectory.duration

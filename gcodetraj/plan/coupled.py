@@ -5,8 +5,10 @@ rest, so the plan it leaves behind is always a safe continuation. A window's dur
 searched between an optimistic guess (the jerk-limited reference profile) and a known-feasible
 plan (the previous window's tail plus a rest-to-rest move along the new chord); the first
 feasible LP is taken, then the duration of its second piece (the one this window fixes) is
-shortened while the LP stays feasible. Only its first piece is committed. If no LP succeeds,
-the safe plan itself is used: the compile never fails for lack of a solution.
+shortened while the LP stays feasible; on runs of up to STEP_MAX_PIECES pieces a sequential-LP
+step on all of the window's durations takes that place instead (window.WindowLP.step). Only its
+first piece is committed. If no LP succeeds, the safe plan itself is used: the compile never
+fails for lack of a solution.
 """
 
 from __future__ import annotations
@@ -59,10 +61,16 @@ POINT_SPACING = 4.0
 # holds the feed, and only a solution that fails it is solved again with the feed rows.
 FEED_IDLE = 0.5
 # A stretch between rests is taken from exact mode without planning it coupled where exact mode
-# needs at most this share of the reference's time: on the samples at 0.2 mm the coupled plan
-# beat its reference by at most 11 %. (Any other stretch exact mode runs faster is still taken
-# after planning it, see stretches.py.)
-EXACT_FIRST = 0.85
+# needs at most this share of the reference's time: on the samples at 0.2 and 0.01 mm the
+# coupled plan with the duration step beat its reference by at most 25 % (star.ngc at 0.01 mm:
+# 0.750, tut.ngc 0.806; 11 % before the step). (Any other stretch exact mode runs faster is still
+# taken after planning it, see stretches.py.)
+EXACT_FIRST = 0.7
+# The duration step (window.WindowLP.step, section 2 of docs/METHOD.md): its trust region
+# |dT / T|, and the longest run it is used on. Longer runs (dense CAM code) keep the plain search:
+# there it cost four times the LP solves for the same motion (cam1000 at 0.01 mm: 650 -> 2625).
+STEP_REACH = 0.3
+STEP_MAX_PIECES = 400
 
 
 @dataclass
@@ -193,17 +201,24 @@ class _Horizon:
         j 10000, 5.86 s at ten times those; a 1.1 mm line at F300: +38 % with 10x the a)."""
         return int(np.clip(MIN_CONTROL + round(2 * p.length / POINT_SPACING), MIN_CONTROL, most))
 
-    def window_end(self, k: int, at_least: int) -> int:
-        """Index after the window's last piece: covers the stopping distance, ends at a stop."""
+    def window_end(self, k: int, at_least: int, beyond: bool = False) -> int:
+        """Index after the window's last piece: covers the stopping distance, ends at a stop.
+
+        ``beyond`` (with the duration step): a piece that alone covers the stopping distance
+        does not end the window, one more piece follows it. Else a long line that has to come to
+        rest at the window's end leaves the stepped chords before it timed for that stop, and the
+        next windows cannot speed the line up (the OMG-tools pocket at 0.2 mm: 6.80 s, 6.20 s)."""
         v, a, j = self.caps[k]
         need = STOP_MARGIN * reference.speed_change_distance(v, 0.0, a, j)
         end, covered = k, 0.0
         while end < len(self.pieces):
-            covered += self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
+            room = self.pieces[end].length if end > k + 1 else 0.0  # room to stop after the next piece
+            covered += room
             end += 1
             if self.pieces[end - 1].stop_after:
                 break
-            if end - k >= max(at_least, 2) and (covered >= need or end - k >= self.max_window):
+            enough = covered >= need and not (beyond and room >= need)
+            if end - k >= max(at_least, 2) and (enough or end - k >= self.max_window):
                 break
         return end
 
@@ -266,6 +281,20 @@ class _Tightener:
             found, s = more, s - TIGHTEN_STEP
         self.guess = max(s - TIGHTEN_STEP, TIGHTEN_FLOOR)
         return found
+
+
+def _duration_step(sol: list[ChordSpline], step, attempt) -> list[ChordSpline]:
+    """One sequential-LP step on the window's durations (``step``: WindowLP.step), confirmed
+    by the fixed-duration LP and the exact check (``attempt``); a proposal they reject is halved
+    once. The confirmed plan if it is faster, else ``sol``: never a plan that failed the check,
+    never a slower one."""
+    before = np.array([s.duration for s in sol])
+    after = step(sol)
+    for durations in (() if after is None else (after, 0.5 * (before + after))):
+        found = attempt(durations)
+        if found is not None:
+            return found if sum(s.duration for s in found) < before.sum() else sol
+    return sol
 
 
 def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[ChordSpline]:
@@ -366,9 +395,10 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
     out: list[TrajectoryPiece] = []
     tail: list[ChordSpline] = []
     tighten = _Tightener()
+    stepped = len(pieces) <= STEP_MAX_PIECES
     k = 0
     while k < len(pieces):
-        end = hz.window_end(k, len(tail))
+        end = hz.window_end(k, len(tail), beyond=stepped)
         ks = range(k, end)
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
@@ -405,17 +435,36 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
             sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
+        timed = stepped and len(win) > 1  # the duration step takes the tightener's place
+        free = not tail and not np.any(state.v) and not np.any(state.a)
+
+        def step(sol):
+            stats.lp_solves += 1
+            return window_lp(ns, feeds, True).step(win, sol, state, tuple(hz.lim), geo, free, STEP_REACH)
+
+        rungs = [(1 - lam) * t_ref + lam * t_safe for lam in LADDER]
+        if timed and len(tail) > 1:  # warm start: the last window's stepped durations for the
+            warm = t_ref.copy()      # tail but its last piece (it came to rest there), the reference after
+            warm[:len(tail) - 1] = t_safe[:len(tail) - 1]
+            rungs.insert(0, warm)
         if len(win) == 1 and tail:  # the committed tail alone: its duration is fixed, nothing to solve
             chosen = safe
-        for lam in LADDER if chosen is None else ():
-            chosen = attempt((1 - lam) * t_ref + lam * t_safe)
+        for rung in rungs if chosen is None else ():
+            chosen = attempt(rung)
             if chosen is not None:
                 if len(win) == 1:  # a move between stops: its own duration is all there is
                     chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
+                elif timed:
+                    chosen = _duration_step(chosen, step, attempt)
                 # a capped window's speed is bound by its own stopping distance: nothing to gain
                 elif not hz.capped(k, end):
                     chosen = tighten(chosen, attempt)
                 break
+        if chosen is None and timed:  # step from the safe durations, feasible by construction
+            found = attempt(t_safe)
+            better = _duration_step(found or safe, step, attempt)
+            if found is not None or better is not safe:
+                chosen = better
         if chosen is None:
             chosen = safe
             stats.fallbacks.append({"line": win[0].marks[0][1], "reason": "no window solve met the limits; continued the safe plan"})

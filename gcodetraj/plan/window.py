@@ -10,7 +10,9 @@ With the durations fixed every constraint is linear in the control points:
 - consecutive pieces share their junction point and join with equal velocity and acceleration;
 - the window starts in the committed state and ends at rest at its last chord end.
 It is a feasibility LP (the time is in the durations, searched outside): HiGHS through
-casadi.conic, built once per window size and called with new numbers.
+casadi.conic, built once per window size and called with new numbers. Its timed variant (one
+more variable per piece, the relative change of its duration) is the sequential-LP step that
+shortens the durations themselves (WindowLP.step).
 """
 
 from __future__ import annotations
@@ -111,18 +113,23 @@ class Geometry:
 
 
 class WindowLP:
-    """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows."""
+    """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows.
 
-    def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...]):
-        self.ns, self.feeds, self.w = ns, feeds, len(ns)
+    ``timed``: the durations move too, one variable sigma_k = dT_k / T_k per piece (the
+    sequential LP step of section 2 of docs/METHOD.md, see ``step``); otherwise they are fixed
+    and the LP only asks whether control points exist (``solve``)."""
+
+    def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...], timed: bool = False):
+        self.ns, self.feeds, self.w, self.timed = ns, feeds, len(ns), timed
         self.first = np.concatenate([[0], np.cumsum(np.array(ns) - 1)])  # first point of each piece
-        self.nx = 3 * (int(self.first[-1]) + 1)
+        self.n_points = 3 * (int(self.first[-1]) + 1)
+        self.nx = self.n_points + (self.w if timed else 0)
         rows, cols = [], []
         base = 0
         for kind, k, count, idx in self._blocks():
-            r, c = self._block_pattern(kind, k, idx)
-            rows.append(r + base)
-            cols.append(c)
+            c = self._block_columns(kind, k, idx)
+            rows.append(np.repeat(np.arange(count), c.shape[1]) + base)
+            cols.append(c.reshape(-1))
             base += count
         rows, cols = np.concatenate(rows), np.concatenate(cols)
         # merged (row, col) entries in column-major order, as casadi stores nonzeros
@@ -143,39 +150,77 @@ class WindowLP:
     # -- structure -------------------------------------------------------------------------
     def _blocks(self):
         """Yield (kind, k, row_count, var_index_matrix) in a fixed order; shared by template and values."""
+        sides = 2 if self.timed else 1  # timed: a limit row per side, each with its own sigma term
         for k, n in enumerate(self.ns):
             idx = self.points(k)
             yield "tube", k, 5 * n, idx
             for r in (1, 2, 3):
-                yield f"lim{r}", k, 3 * (n - r), idx
+                yield f"lim{r}", k, sides * 3 * (n - r), idx
             if self.feeds[k]:
                 yield "feed", k, (n - 1) * (len(FACETS) + 2), idx
             yield "rest", k, 6, idx
             if k + 1 < self.w:
                 yield "join", k, 6, np.concatenate([idx, self.points(k + 1)], axis=0)
 
-    def _block_pattern(self, kind, k, idx):
+    def _block_columns(self, kind, k, idx) -> np.ndarray:
+        """(rows, width): the variables each row of the block touches, in the order of its values."""
         n = self.ns[k]
+        sigma = self.n_points + k
         if kind == "tube":  # 5 rows per point, each touching the point's 3 coordinates
-            return np.repeat(np.arange(5 * n), 3), np.repeat(idx, 5, axis=0).reshape(-1)
+            return np.repeat(idx, 5, axis=0)
         if kind.startswith("lim"):  # per axis, each derivative control point over all points
             m = n - int(kind[3])
-            return np.repeat(np.arange(3 * m), n), np.concatenate([idx[:, ax] for ax in range(3) for _ in range(m)])
+            c = np.stack([idx[:, ax] for ax in range(3) for _ in range(m)])
+            if self.timed:
+                c = np.tile(np.hstack([c, np.full((3 * m, 1), sigma)]), (2, 1))
+            return c
         if kind == "feed":  # velocity control point j touches points j and j+1 only
-            nf = len(FACETS) + 2
-            r = np.repeat(np.arange((n - 1) * nf), 6)
-            return r, np.concatenate([np.tile(idx[j:j + 2].reshape(-1), nf) for j in range(n - 1)])
+            c = np.repeat(np.stack([idx[j:j + 2].reshape(-1) for j in range(n - 1)]), len(FACETS) + 2, axis=0)
+            return np.hstack([c, np.full((len(c), 1), sigma)]) if self.timed else c
         # rest (velocity and acceleration at the piece end) and join (their continuity), per axis
-        return np.repeat(np.arange(6), len(idx)), np.concatenate([idx[:, ax] for _ in range(2) for ax in range(3)])
+        c = np.stack([idx[:, ax] for _ in range(2) for ax in range(3)])
+        if kind == "join" and self.timed:
+            c = np.hstack([c, np.full((6, 1), sigma), np.full((6, 1), sigma + 1)])
+        return c
 
     # -- numbers -----------------------------------------------------------------------------
     def solve(self, pieces, durations, start: State, limits, stops, geo: Geometry) -> list[ChordSpline] | None:
         """Control points for the window, or None if the solver finds no feasible point."""
+        T = np.asarray(durations, dtype=float)
+        x = self._run(pieces, T, None, start, limits, stops, geo, np.zeros(self.nx), self._variable_bounds(pieces, T, start, stops))
+        if x is None:
+            return None
+        x = x[:self.n_points].reshape(-1, 3) + start.p
+        return [ChordSpline(x[self.first[k]: self.first[k] + self.ns[k]].copy(), float(T[k])) for k in range(self.w)]
+
+    def step(self, pieces, sol: list[ChordSpline], start: State, limits, geo: Geometry,
+             free_first: bool, reach: float) -> np.ndarray | None:
+        """One sequential-LP step from the feasible plan ``sol``: the durations that minimise the
+        window's time with every constraint linearised there, |dT_k / T_k| <= reach.
+
+        The hull limits lim T^r are convex in T, so their tangents lie below them: a step is
+        never optimistic about them. The joins (v and a equal across a junction) are bilinear in
+        the control points and 1/T, so their linearisation is only first-order right: the caller
+        solves the fixed-duration LP again at the new durations (``solve``) and keeps the step
+        only if that is feasible and passes the exact check."""
+        T = np.array([s.duration for s in sol])
+        x0 = np.concatenate([s.ctrl[:-1] for s in sol[:-1]] + [sol[-1].ctrl]) - start.p
+        lbx, ubx = self._variable_bounds(pieces, T, start, [False] * self.w)
+        lbx[self.n_points:] = -reach
+        ubx[self.n_points:] = reach
+        if not free_first:
+            lbx[self.n_points] = ubx[self.n_points] = 0.0
+        g = np.zeros(self.nx)
+        g[self.n_points:] = T / T.sum()  # the window's time, sum(T sigma), scaled to ~1
+        x = self._run(pieces, T, x0.reshape(-1), start, limits, [False] * self.w, geo, g, (lbx, ubx))
+        return None if x is None else T * (1.0 + x[self.n_points:])
+
+    def _run(self, pieces, T, x0, start, limits, stops, geo, g, bounds):
+        """Fill the rows for durations T (linearised at control points x0 when timed) and solve."""
         vmax, amax, jmax = limits
         w = self.w
         origin = start.p
         fr = geo.frames
-        T = np.asarray(durations, dtype=float)
         vals, lo, hi = [], [], []
         shrink = 1.0 - LIMIT_MARGIN
         for kind, k, count, idx in self._blocks():
@@ -194,18 +239,29 @@ class WindowLP:
                 r = int(kind[3])
                 op = (d1, d2, d3)[r - 1]
                 lim = (vmax, amax, jmax)[r - 1] * T[k] ** r
-                vals.append((op.reshape(1, -1) / lim[:, None]).reshape(-1))
-                lo.append(np.full(3 * op.shape[0], -shrink))
-                hi.append(np.full(3 * op.shape[0], shrink))
+                rows = (op.reshape(1, -1) / lim[:, None]).reshape(3 * op.shape[0], n)
+                m = 3 * op.shape[0]
+                if self.timed:  # |D P| <= lim T^r (1 + r sigma), the tangent of (1 + sigma)^r
+                    vals.append(np.concatenate([np.hstack([rows, np.full((m, 1), -r)]),
+                                                np.hstack([rows, np.full((m, 1), r)])]).reshape(-1))
+                    lo.append(np.concatenate([np.full(m, -np.inf), np.full(m, -shrink)]))
+                    hi.append(np.concatenate([np.full(m, shrink), np.full(m, np.inf)]))
+                else:
+                    vals.append(rows.reshape(-1))
+                    lo.append(np.full(m, -shrink))
+                    hi.append(np.full(m, shrink))
             elif kind == "feed":
                 dirs = np.concatenate([FACETS[:, :1] * d + FACETS[:, 1:] * m1, [m2, -m2]])  # (nf, 3)
                 # row (j, f): D1[j, j] dirs[f] . Q_j + D1[j, j+1] dirs[f] . Q_j+1
                 pair = np.stack([np.diag(d1), np.diag(d1, 1)], axis=1)  # (n-1, 2)
-                vals.append(np.einsum("jp,fx->jfpx", pair, dirs).reshape(-1))
+                rows = np.einsum("jp,fx->jfpx", pair, dirs).reshape((n - 1) * len(dirs), 6)
                 radius = p.feed * T[k] * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2) * shrink
-                offs = np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * T[k] * shrink] * 2])
-                lo.append(np.full(len(offs) * (n - 1), -np.inf))
-                hi.append(np.tile(offs, n - 1))
+                offs = np.tile(np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * T[k] * shrink] * 2]), n - 1)
+                if self.timed:  # linear in T: the offsets grow with (1 + sigma)
+                    rows = np.hstack([rows, -offs[:, None]])
+                vals.append(rows.reshape(-1))
+                lo.append(np.full(len(offs), -np.inf))
+                hi.append(offs)
             elif kind == "rest":
                 vals.append(np.concatenate([d1[-1]] * 3 + [d2[-1]] * 3))
                 fixed = stops[k] or k == w - 1
@@ -219,20 +275,25 @@ class WindowLP:
                 tau = min(t0, t1)
                 vrow = np.concatenate([d1[-1] / t0, -e1[0] / t1]) * tau
                 arow = np.concatenate([d2[-1] / t0 ** 2, -e2[0] / t1 ** 2]) * tau ** 2
-                vals.append(np.concatenate([vrow] * 3 + [arow] * 3))
+                rows = np.stack([vrow] * 3 + [arow] * 3)
+                if self.timed:  # v/(1 + sigma) ~ v (1 - sigma), a/(1 + sigma)^2 ~ a (1 - 2 sigma)
+                    pts = x0.reshape(-1, 3)[self.first[k]: self.first[k] + n]
+                    v0, a0 = d1[-1] @ pts / t0, d2[-1] @ pts / t0 ** 2
+                    coef = np.concatenate([v0 * tau, 2 * a0 * tau ** 2])[:, None]
+                    rows = np.hstack([rows, -coef, coef])
+                vals.append(rows.reshape(-1))
                 lo.append(np.zeros(6))
                 hi.append(np.zeros(6))
         a_nz = np.bincount(self.a_inv, weights=np.concatenate(vals), minlength=self.a_nnz)
-        lbx, ubx = self._variable_bounds(pieces, T, start, stops)
+        lbx, ubx = bounds
         res = self.solver(
-            g=np.zeros(self.nx),
+            g=g,
             a=ca.DM(self.solver.sparsity_in("a"), a_nz.tolist()),  # from a list: half the time of an array
             lba=np.concatenate(lo), uba=np.concatenate(hi), lbx=lbx, ubx=ubx,
         )
         if not self.solver.stats().get("success", False):
             return None
-        x = np.asarray(res["x"]).reshape(-1, 3) + origin
-        return [ChordSpline(x[self.first[k]: self.first[k] + self.ns[k]].copy(), float(T[k])) for k in range(w)]
+        return np.asarray(res["x"]).reshape(-1)
 
     def _tube_rows(self, pieces, k: int, origin, frame):
         """Piece k's tube rows: coefficients, lower and upper bounds."""
@@ -296,9 +357,9 @@ def start_points(state: State, duration: float, n: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=512)
-def window_lp(ns: tuple[int, ...], feeds: tuple[bool, ...]) -> WindowLP:
+def window_lp(ns: tuple[int, ...], feeds: tuple[bool, ...], timed: bool = False) -> WindowLP:
     """The LP for a window shape, built once and reused."""
-    return WindowLP(ns, feeds)
+    return WindowLP(ns, feeds, timed)
 
 
 def release_lps() -> None:
