@@ -60,17 +60,16 @@ POINT_SPACING = 4.0
 # keeps a piece's mean speed below this share of F, its LP leaves them out; the exact check then
 # holds the feed, and only a solution that fails it is solved again with the feed rows.
 FEED_IDLE = 0.5
-# A stretch between rests is taken from exact mode without planning it coupled where exact mode
-# needs at most this share of the reference's time: on the samples at 0.2 and 0.01 mm the
-# coupled plan with the duration step beat its reference by at most 25 % (star.ngc at 0.01 mm:
-# 0.750, tut.ngc 0.806; 11 % before the step). (Any other stretch exact mode runs faster is still
-# taken after planning it, see stretches.py.)
-EXACT_FIRST = 0.7
 # The duration step (window.WindowLP.step, section 2 of docs/METHOD.md): its trust region
 # |dT / T|, and the longest run it is used on. Longer runs (dense CAM code) keep the plain search:
 # there it cost four times the LP solves for the same motion (cam1000 at 0.01 mm: 650 -> 2625).
 STEP_REACH = 0.3
 STEP_MAX_PIECES = 400
+# A run is taken from exact mode without planning it coupled where exact mode needs at most this
+# share of the reference's time (plain search, duration step): on the samples the plain search
+# beat its reference by at most 11 %, the step by at most 25 % (star.ngc at 0.01 mm: 0.750,
+# tut.ngc 0.806). (Any other run exact mode plays faster is still taken after planning it.)
+EXACT_FIRST = {False: 0.85, True: 0.7}
 
 
 @dataclass
@@ -371,7 +370,7 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
     hz = _Horizon(run.pieces, config)
     exact = run.exact
     ref = float(hz.reference_durations(run.pieces, range(len(run.pieces)), 0.0).sum())
-    plan = exact.faster_than(EXACT_FIRST * ref)
+    plan = exact.faster_than(EXACT_FIRST[len(run.pieces) <= STEP_MAX_PIECES] * ref)
     if plan is not None:
         stats = CoupledStats(pieces=len(run.pieces))
         if progress is not None:
