@@ -52,7 +52,8 @@ def test_corners_hold_limits_and_tolerance(tol):
 
 
 # Blending inside the tolerance must never lose to stopping at every corner (G61.1). At tight
-# tolerances the chord formulation does (issue 16): 2.544 s against 2.430 s at 0.001 mm.
+# tolerances the chord formulation does (issue 16): 2.442 s against 2.397 s at 0.001 mm, and at
+# 0.01 mm it is only 2.8 % faster (2.331 s), with the duration step.
 @pytest.mark.parametrize("tol", [0.2, pytest.param(0.01, marks=pytest.mark.xfail(strict=True, reason="issue 16")),
                                  pytest.param(0.001, marks=pytest.mark.xfail(strict=True, reason="issue 16"))])
 def test_blending_beats_stopping_at_every_corner(tol):
