@@ -18,8 +18,10 @@ STOP_WITHIN_S = 5.0  # generous: the machine may be loaded; the mechanism re-rai
 
 
 def _long_program(path: Path) -> Path:
-    """A zigzag of 4000 short moves: minutes of planning in any mode."""
-    lines = ["G21 G90 G64 P0.001 F3000"] + [f"G1 X{(i % 2) * 2.0:.1f} Y{i * 0.05:.2f}" for i in range(1, 4001)]
+    """A zigzag of 4000 arcs of as many radii: minutes of planning in any mode (exact mode plays
+    lines in closed form, but solves an NLP per arc shape)."""
+    lines = ["G21 G90 G17 G64 P0.001 F3000"] + [f"G{2 + i % 2} X{(i % 2) * 2.0:.1f} Y{i * 0.05:.2f} R{1 + 0.001 * i:.3f}"
+                                                for i in range(1, 4001)]
     path.write_text("\n".join(lines + ["M2"]) + "\n")
     return path
 

@@ -485,8 +485,10 @@ class Run:
 def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
     """Plan one run of pieces between stops -> (trajectory pieces, CoupledStats). A fitted run
     is planned along its fit; elsewhere, where exact mode plays the run faster, its plan is
-    taken: without planning coupled where it needs at most EXACT_FIRST of the reference's time,
-    else after (both keep every guarantee)."""
+    taken: without planning coupled where it needs at most EXACT_FIRST of the reference's time;
+    where it beats the reference, the coupled plan is given up as soon as its time so far plus
+    EXACT_FIRST of the reference's for the rest reaches exact mode's; else after planning (both
+    keep every guarantee)."""
     hz = _Horizon(run.pieces, config)
     exact = run.exact
     plan, stats = None, CoupledStats(pieces=len(run.pieces))
@@ -495,14 +497,20 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
                                     exact.solved)
         stats.compressed_runs = 1
     else:
-        ref = float(hz.reference_durations(run.pieces, range(len(run.pieces)), 0.0).sum())
-        plan = exact.faster_than(EXACT_FIRST[len(run.pieces) <= STEP_MAX_PIECES] * ref)
-    if plan is None:
-        coupled, stats = _rolling_horizon(run, hz, progress)
-        plan = exact.faster_than(sum(p.duration for p in coupled))
+        ref = hz.reference_durations(run.pieces, range(len(run.pieces)), 0.0)
+        share = EXACT_FIRST[len(run.pieces) <= STEP_MAX_PIECES]
+        plan = exact.faster_than(share * float(ref.sum()))
+    if plan is None and run.fitted is None:
+        rival = exact.faster_than(float(ref.sum()))  # solved anyway below, where it could win
+        beat = math.inf if rival is None else sum(p.duration for p in rival)
+        rest = np.concatenate([np.cumsum(ref[::-1])[::-1], [0.0]])  # the reference from piece k on
+        coupled, stats = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat)
+        plan = rival if coupled is None else exact.faster_than(sum(p.duration for p in coupled))
         if plan is None:  # the coupled plan, with the rolling horizon's fallbacks
             stats.nlp_solves = exact.stats.nlp_solves
             return coupled, stats
+        if coupled is None and progress is not None:
+            progress(run.first + len(run.pieces), run.total)
     elif progress is not None:
         progress(run.first + len(run.pieces), run.total)
     stats.fallbacks = list(exact.stats.fallbacks)
@@ -510,9 +518,11 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
     return plan, stats
 
 
-def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
-    """The coupled plan of one run -> (trajectory pieces, CoupledStats)."""
+def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=None):
+    """The coupled plan of one run -> (trajectory pieces, CoupledStats); (None, CoupledStats)
+    once ``give_up(pieces committed, their time)`` says so."""
     pieces = run.pieces
+    spent = 0.0
     stats = CoupledStats(pieces=len(pieces))
     state = State(np.array(run.start, dtype=float), np.zeros(3), np.zeros(3))
     out: list[TrajectoryPiece] = []
@@ -610,6 +620,9 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None):
                 out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
         tail = list(chosen[1:])
         k += 1
+        spent += head.duration + win[0].dwell_after * win[0].stop_after
+        if give_up is not None and k < len(pieces) and give_up(k, spent):
+            return None, stats
         if progress is not None:
             progress(run.first + k, run.total)
     return out, stats

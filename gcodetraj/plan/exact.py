@@ -303,10 +303,20 @@ def _ipopt_hull(prob: _Problem, p: np.ndarray, stats: PlanStats) -> tuple[np.nda
     stats.solve_s += time.perf_counter() - t0
     stats.nlp_solves += 1
     stats.iterations += int(solver.stats().get("iter_count", 0))
+    _raise_if_interrupted(solver)
     x = np.asarray(sol["x"]).ravel()[:n + 3]
     if solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0):
         return x, ""
     return x0, f"IPOPT: {solver.stats().get('return_status')}; used the scaled guess"
+
+
+def _raise_if_interrupted(solver) -> None:
+    """CasADi turns a KeyboardInterrupt (SIGINT, SIGTERM: cli/common.py) inside IPOPT into a
+    failed solve ("NonIpopt_Exception_Thrown", its only source here: our NLPs are CasADi
+    expressions without Python callbacks); passed on, so the command stops instead of planning
+    the next chain with the solve's fallback."""
+    if solver.stats().get("return_status") == "NonIpopt_Exception_Thrown":
+        raise KeyboardInterrupt
 
 
 def _grid_params(prob: _Problem) -> np.ndarray:
@@ -333,6 +343,7 @@ def _solve_grid(prob: _Problem, stats: PlanStats) -> np.ndarray:
     stats.nlp_solves += 1
     x = np.asarray(sol["x"]).ravel()
     stats.iterations += int(solver.stats().get("iter_count", 0))
+    _raise_if_interrupted(solver)
     if not (solver.stats().get("success", False) and np.all(np.isfinite(x)) and np.all(x > 0)):
         stats.fallbacks.append({"line": prob.path.subs[0].seg.line,
                                 "reason": f"IPOPT (grid): {solver.stats().get('return_status')}"})
