@@ -225,6 +225,7 @@ class _Horizon:
         self.caps = [path_caps(p, self.lim) for p in pieces]
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
         self.arcs = np.concatenate([[0], np.cumsum([isinstance(p, ArcPiece) for p in pieces])])  # arc pieces before k
+        self.stepped = len(pieces) <= STEP_MAX_PIECES  # windows take the duration step
 
     def points(self, p: TubeChord, most: int) -> int:
         """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
@@ -432,12 +433,17 @@ def _ends(run) -> tuple:
     return last.marks[-1][1], last.b.tobytes()
 
 
+def _key(run) -> tuple:
+    """A run's stretch and how it is planned: equal keys, equal plans."""
+    return run.start.tobytes(), _ends(run), run.fitted is None
+
+
 def _faster_per_region(runs: list, plans: list, others: list, config: MachineConfig, map_runs):
     """Each stretch of ``others`` (the program with fewer fitted runs, so fewer rests) covers
     whole runs of ``runs``, from and to the same rests: it is planned (unless it is one of
     ``runs`` already) and the faster of its two plans is kept, stretch by stretch."""
-    done = {(r.start.tobytes(), _ends(r), r.fitted is None): p for r, p in zip(runs, plans)}
-    keys = [(r.start.tobytes(), _ends(r), r.fitted is None) for r in others]
+    done = {_key(r): p for r, p in zip(runs, plans)}
+    keys = [_key(r) for r in others]
     todo = [r for r, k in zip(others, keys) if k not in done]
     done.update(zip([k for k in keys if k not in done], _plan_runs(todo, config, None, map_runs)))
     ends = [_ends(r) for r in runs]
@@ -498,9 +504,9 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
         stats.compressed_runs = 1
     else:
         ref = hz.reference_durations(run.pieces, range(len(run.pieces)), 0.0)
-        share = EXACT_FIRST[len(run.pieces) <= STEP_MAX_PIECES]
+        share = EXACT_FIRST[hz.stepped]
         plan = exact.faster_than(share * float(ref.sum()))
-    if plan is None and run.fitted is None:
+    if plan is None:  # (a fitted run always has its plan)
         rival = exact.faster_than(float(ref.sum()))  # solved anyway below, where it could win
         beat = math.inf if rival is None else sum(p.duration for p in rival)
         rest = np.concatenate([np.cumsum(ref[::-1])[::-1], [0.0]])  # the reference from piece k on
@@ -528,10 +534,9 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
     out: list[TrajectoryPiece] = []
     tail: list[ChordSpline] = []
     tighten = _Tightener()
-    stepped = len(pieces) <= STEP_MAX_PIECES
     k = 0
     while k < len(pieces):
-        end = hz.window_end(k, len(tail), beyond=stepped)
+        end = hz.window_end(k, len(tail), beyond=hz.stepped)
         ks = range(k, end)
         win = pieces[k:end]
         ns = tuple(hz.ns[k:end])
@@ -569,7 +574,7 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             sol = lp.solve(*args)
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
-        timed = stepped and len(win) > 1  # the duration step takes the tightener's place
+        timed = hz.stepped and len(win) > 1  # the duration step takes the tightener's place
         free = not tail and not np.any(state.v) and not np.any(state.a)
 
         def step(sol):

@@ -52,7 +52,9 @@ def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
 
 def _phases(length: float, speed: float, accel: float, jerk: float) -> list[tuple[float, np.ndarray, float]]:
     """(start distance, the 4 Bezier control values of s, duration) of each non-empty phase."""
-    peak = _peak_speed(length, speed, accel, jerk)
+    # the highest speed from which the chain can still stop: up to it and down again in length / 2
+    # each; the bisection ends on the feasible side, so the cruise below is never negative
+    peak = reference.reachable_speed(0.0, 0.5 * length, speed, accel, jerk)
     ramp = accel / jerk if peak >= accel * accel / jerk else math.sqrt(peak / jerk)
     hold = max(peak / accel - accel / jerk, 0.0) if peak >= accel * accel / jerk else 0.0
     half, state = [], (0.0, 0.0, 0.0)  # (s, v, a) at the start of each phase
@@ -70,21 +72,6 @@ def _phases(length: float, speed: float, accel: float, jerk: float) -> list[tupl
         ctrl = length - _bezier(s0, v0, a0, j, h)[::-1]
         out.append((float(ctrl[0]), ctrl, h))
     return out
-
-
-def _peak_speed(length: float, speed: float, accel: float, jerk: float) -> float:
-    """The highest speed <= speed from which the chain can still stop: speeding up to it and
-    slowing down again take length / 2 each at most (closed forms of the two S-curve cases)."""
-    if reference.speed_change_distance(0.0, speed, accel, jerk) <= 0.5 * length:
-        return speed
-    half = 0.5 * length
-    corner = accel * accel / jerk  # the speed at which a full acceleration ramp is first reached
-    if reference.speed_change_distance(0.0, corner, accel, jerk) >= half:
-        peak = (half * half * jerk) ** (1.0 / 3.0)  # half = peak^1.5 / sqrt(jerk)
-    else:  # half = peak (peak / accel + accel / jerk) / 2
-        q = accel / jerk
-        peak = 0.5 * accel * (math.sqrt(q * q + 8.0 * half / accel) - q)
-    return min(peak, speed) * (1.0 - 1e-12)  # never past half way by rounding: the cruise is >= 0
 
 
 def _advance(state, j: float, h: float):
