@@ -81,15 +81,16 @@ def test_chain_bounds_are_below_exact_mode(name):
 
 
 def test_a_coupled_plan_that_cannot_win_is_given_up_early(monkeypatch):
-    """tut.ngc at 0.001 mm: exact mode wins. The rolling horizon stops once its time so far plus
-    EXACT_FIRST of the reference for the rest reaches exact mode's, with the same plan as
-    planning to the end, and a fraction of its LPs."""
+    """tut.ngc at 0.001 mm: exact mode wins its long middle run (between the reversals). The
+    rolling horizon stops once its time so far plus EXACT_FIRST of the reference for the rest
+    reaches exact mode's, with the same plan as planning to the end, and a fraction of its LPs."""
     from gcodetraj.plan import coupled
 
     program = load_program(str(SAMPLES / "tut.ngc"))
     early = plan_coupled(program, config(0.001))
     real = coupled._rolling_horizon
-    monkeypatch.setattr(coupled, "_rolling_horizon", lambda run, hz, progress, give_up=None: real(run, hz, progress))
+    monkeypatch.setattr(coupled, "_rolling_horizon",
+                        lambda run, hz, progress, give_up=None, budget=None: real(run, hz, progress, None, budget))
     full = plan_coupled(program, config(0.001))
-    assert early.trajectory.duration == full.trajectory.duration == exact_time("tut.ngc")
+    assert early.trajectory.duration == full.trajectory.duration <= exact_time("tut.ngc")
     assert 0 < early.stats.lp_solves < 0.5 * full.stats.lp_solves

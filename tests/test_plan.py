@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from gcodetraj.config import MachineConfig, PlannerOptions
 from gcodetraj.emit.sample import sample
 from gcodetraj.gcode.interpret import interpret
+from gcodetraj.gcode.load import load_program
 from gcodetraj.gcode.parse import parse_program
 from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
 from gcodetraj.geometry.line import Line
@@ -51,11 +54,10 @@ def test_corners_hold_limits_and_tolerance(tol):
     assert res.stats.fallbacks == []  # every window found an LP solution
 
 
-# Blending inside the tolerance must never lose to stopping at every corner (G61.1). At tight
-# tolerances the chord formulation does (issue 16): 2.442 s against 2.397 s at 0.001 mm, and at
-# 0.01 mm it is only 2.8 % faster (2.331 s), with the duration step.
-@pytest.mark.parametrize("tol", [0.2, pytest.param(0.01, marks=pytest.mark.xfail(strict=True, reason="issue 16")),
-                                 pytest.param(0.001, marks=pytest.mark.xfail(strict=True, reason="issue 16"))])
+# Blending inside the tolerance must never lose to stopping at every corner (G61.1). At 0.001 mm
+# the chord formulation does (issue 16): 2.442 s against 2.397 s with one duration step a window
+# (0.01 mm passes since the repeated steps and the split lines of session 6).
+@pytest.mark.parametrize("tol", [0.2, 0.01, pytest.param(0.001, marks=pytest.mark.xfail(strict=True, reason="issue 16"))])
 def test_blending_beats_stopping_at_every_corner(tol):
     config = MachineConfig(planner=PlannerOptions(tolerance=tol))
     segs = polyline(ZIGZAG)
@@ -112,8 +114,12 @@ def test_fallback_when_every_solve_fails(monkeypatch):
     monkeypatch.setattr(coupled.ExactRun, "faster_than", lambda self, time: None)  # the safe plan is kept
     segs = polyline(ZIGZAG)
     res, _ = check(Program("z.nc", segs[0].start, segs), segs, 0.2, MachineConfig())
-    # every window falls back but the last: it holds only the committed tail, nothing to solve
-    assert len(res.stats.fallbacks) == len(build_pieces(Program("z.nc", segs[0].start, segs), PlannerOptions())) - 1
+    # the plan stops at every piece end (rest to rest along each chord)
+    assert len(res.trajectory.pieces) == res.stats.pieces
+    assert all(np.allclose(p.ctrl[-1], p.ctrl[-2]) and np.allclose(p.ctrl[-2], p.ctrl[-3]) for p in res.trajectory.pieces)
+    # every window that took new pieces falls back; one that holds only the committed tail has
+    # nothing new to fit and keeps it without a report
+    assert 0 < len(res.stats.fallbacks) < res.stats.windows
 
 
 def test_tightening_shortens_and_keeps_limits(monkeypatch):
@@ -281,13 +287,14 @@ def line_arc_line():
 
 def test_duration_step_keeps_only_confirmed_plans():
     """A step is a proposal: what the fixed-duration LP (attempt) rejects is never returned, a
-    rejected proposal is halved once, and the result is never slower than its start."""
+    rejected proposal is tried at 0.3 and 0.1 of its change, steps repeat while they gain, and the
+    result is never slower than its start."""
     base = [ChordSpline(np.zeros((7, 3)), 1.0), ChordSpline(np.zeros((7, 3)), 2.0)]
     returned = []
 
     def attempt_from(least):
         def attempt(t):  # feasible while the window keeps at least `least` of its time
-            out = [ChordSpline(np.zeros((7, 3)), float(x)) for x in t] if t.sum() >= least * 3.0 else None
+            out = [ChordSpline(np.zeros((7, 3)), float(x)) for x in t] if t.sum() >= least * 3.0 - 1e-12 else None
             returned.append(out)
             return out
         return attempt
@@ -295,11 +302,13 @@ def test_duration_step_keeps_only_confirmed_plans():
     def step(sol):  # proposes the whole trust region
         return 0.7 * np.array([s.duration for s in sol])
 
-    assert coupled._duration_step(base, step, attempt_from(0.9)) is base  # 0.7 and 0.85 rejected
-    out = coupled._duration_step(base, step, attempt_from(0.8))
-    assert any(out is r for r in returned) and sum(s.duration for s in out) == pytest.approx(0.85 * 3.0)
-    assert coupled._duration_step(base, lambda sol: 1.1 * np.array([1.0, 2.0]), attempt_from(0.0)) is base
-    assert coupled._duration_step(base, lambda sol: None, attempt_from(0.0)) is base
+    assert coupled._duration_step(base, step, attempt_from(0.99), 6) is base  # 0.7, 0.91, 0.97 rejected
+    out = coupled._duration_step(base, step, attempt_from(0.9), 1)  # one step: 0.7 rejected, 0.91 taken
+    assert any(out is r for r in returned) and sum(s.duration for s in out) == pytest.approx(0.91 * 3.0)
+    out = coupled._duration_step(base, step, attempt_from(0.8), 6)  # 0.91, 0.91, 0.97 of the last, then none
+    assert any(out is r for r in returned) and sum(s.duration for s in out) == pytest.approx(0.91 ** 2 * 0.97 * 3.0)
+    assert coupled._duration_step(base, lambda sol: 1.1 * np.array([1.0, 2.0]), attempt_from(0.0), 6) is base
+    assert coupled._duration_step(base, lambda sol: None, attempt_from(0.0), 6) is base
 
 
 def test_optimistic_steps_are_caught_by_the_exact_check(monkeypatch):
@@ -323,9 +332,9 @@ def test_timed_windows_are_never_slower_than_their_start(monkeypatch):
     real = coupled._duration_step
     seen = []
 
-    def recorded(sol, step, attempt):
+    def recorded(sol, step, attempt, tries):
         accepted = []
-        out = real(sol, step, lambda t: accepted.append(attempt(t)) or accepted[-1])
+        out = real(sol, step, lambda t: accepted.append(attempt(t)) or accepted[-1], tries)
         seen.append((sol, out, accepted))
         return out
 
@@ -338,3 +347,42 @@ def test_timed_windows_are_never_slower_than_their_start(monkeypatch):
     monkeypatch.setattr(coupled, "STEP_MAX_PIECES", 0)
     plain = plan_coupled(prog, config)
     assert res.trajectory.duration < 0.99 * plain.trajectory.duration  # with the arc as one piece: 1.654 / 1.699 s
+
+
+def test_long_lines_are_three_pieces_with_the_lines_tube():
+    """A line of at least LINE_SPLIT_MM is planned as LINE_PARTS equal chords (own durations,
+    finer time grid at the blends), a shorter one as one; the parts keep the line's tube and
+    source line, only the middle one keeps to the line, and the stop stays at the end."""
+    segs = polyline([[0, 0, 0], [30, 0, 0], [30, 5, 0]])
+    pieces = build_pieces(Program("s.nc", segs[0].start, segs), PlannerOptions(tolerance=0.2))
+    assert len(pieces) == 4  # 30 mm: three parts; 5 mm: one
+    parts = pieces[:3]
+    assert [p.length for p in parts] == pytest.approx([10.0] * 3)
+    assert [p.straight for p in parts] == [False, True, False]
+    assert all(p.radius == pieces[3].radius and p.marks == pieces[3].marks[:0] + parts[0].marks for p in parts)
+    assert np.allclose(parts[0].a, segs[0].start) and np.allclose(parts[2].b, [30, 0, 0])
+    assert [p.stop_after for p in pieces] == [False, False, False, True]
+
+
+def test_a_reversal_ends_a_run():
+    """Where the path turns back on itself every plan rests: the pieces before it end at rest,
+    a sharp corner that is not a reversal does not."""
+    segs = polyline([[0, 0, 0], [10, 0, 0], [4, 0, 0], [4, 6, 0]])
+    pieces = build_pieces(Program("r.nc", segs[0].start, segs), PlannerOptions(tolerance=0.2))
+    assert [p.stop_after for p in pieces] == [True, False, True]
+
+
+def test_frames_are_the_runs_so_a_committed_tail_stays_feasible():
+    """A split line's middle part has collinear neighbours: its in-plane normal comes from the
+    nearest turn, the same in every window. Per window, a window starting at it (its turning
+    neighbour gone) took an axis out of the plane and the tail it committed became infeasible:
+    sshape.ngc at 0.2 mm fell back to the safe plan four times (3.09 s)."""
+    segs = polyline([[0, 0, 0], [30, 0, 0], [40, 20, 0]])
+    pieces = build_pieces(Program("f.nc", segs[0].start, segs), PlannerOptions(tolerance=0.2))
+    for k, (d, m1, m2) in enumerate(window.frames(pieces)):
+        assert abs(m1[2]) < 1e-12 and abs(abs(m2[2]) - 1) < 1e-12, k  # in the XY plane
+    whole = window.frames(pieces)
+    assert not np.allclose(window.frames(pieces[1:2])[0][1], whole[1][1])  # alone: an axis, not the turn
+    program = load_program(str(Path(__file__).resolve().parents[1] / "samples" / "sshape.ngc"))
+    config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
+    assert plan_coupled(program, config).stats.fallbacks == []

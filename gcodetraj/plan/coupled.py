@@ -33,6 +33,7 @@ from gcodetraj.plan.window import (
     ChordSpline,
     Geometry,
     State,
+    frames,
     operators,
     region_counts,
     start_points,
@@ -68,9 +69,17 @@ POINT_SPACING = 4.0
 # holds the feed, and only a solution that fails it is solved again with the feed rows.
 FEED_IDLE = 0.5
 # The duration step (window.WindowLP.step, section 2 of docs/METHOD.md): its trust region
-# |dT / T|, and the longest run it is used on. Longer runs (dense CAM code) keep the plain search:
-# there it cost four times the LP solves for the same motion (cam1000 at 0.01 mm: 650 -> 2625).
+# |dT / T|; the most steps a window takes, the shares of a step tried, the least gain that earns
+# another step; and the LPs a run may spend per second of its reference time before its windows
+# take one step only (more steps: the OMG-tools pocket at 0.01 mm 7.36 -> 6.99 s, but pocket.ngc
+# at 0.001 mm took 2.5 times the LPs and 2.5 times its motion time to plan). The longest run the
+# step is used on: longer runs (dense CAM code) keep the plain search, where it cost four times
+# the LP solves for the same motion (cam1000 at 0.01 mm: 650 -> 2625).
 STEP_REACH = 0.3
+STEP_TRIES = 6
+STEP_FRACS = (1.0, 0.3, 0.1)
+STEP_GAIN = 0.01
+STEP_LPS_PER_S = 120.0
 STEP_MAX_PIECES = 400
 # A run is taken from exact mode without planning it coupled where exact mode needs at most this
 # share of the reference's time (plain search, duration step): on the samples the plain search
@@ -226,6 +235,7 @@ class _Horizon:
         self.ns = [self.points(p, config.planner.control_points) for p in pieces]
         self.arcs = np.concatenate([[0], np.cumsum([isinstance(p, ArcPiece) for p in pieces])])  # arc pieces before k
         self.stepped = len(pieces) <= STEP_MAX_PIECES  # windows take the duration step
+        self.frames = frames(pieces)
 
     def points(self, p: TubeChord, most: int) -> int:
         """Control points grow with the chord's length, one per POINT_SPACING / 2 mm, and never
@@ -343,18 +353,28 @@ def _tighten_arc(sol: list[ChordSpline], attempt) -> list[ChordSpline]:
     return best
 
 
-def _duration_step(sol: list[ChordSpline], step, attempt) -> list[ChordSpline]:
-    """One sequential-LP step on the window's durations (``step``: WindowLP.step), confirmed
-    by the fixed-duration LP and the exact check (``attempt``); a proposal they reject is halved
-    once. The confirmed plan if it is faster, else ``sol``: never a plan that failed the check,
+def _duration_step(sol: list[ChordSpline], step, attempt, tries: int) -> list[ChordSpline]:
+    """Sequential-LP steps on the window's durations (``step``: WindowLP.step), at most
+    STEP_TRIES. Each step is confirmed by the fixed-duration LP and the exact check (``attempt``)
+    at the first of STEP_FRACS of its change they accept (the joins are linearised, so a full
+    step can miss by more than a piece at its limits can absorb); the steps stop at one no share
+    of which is accepted, or that gains less than STEP_GAIN. Never a plan that failed the check,
     never a slower one."""
-    before = np.array([s.duration for s in sol])
-    after = step(sol)
-    for durations in (() if after is None else (after, 0.5 * (before + after))):
-        found = attempt(durations)
-        if found is not None:
-            return found if sum(s.duration for s in found) < before.sum() else sol
-    return sol
+    best = sol
+    for _ in range(tries):
+        before = np.array([s.duration for s in best])
+        after = step(best)
+        found = None
+        for frac in STEP_FRACS if after is not None else ():
+            found = attempt(before + frac * (after - before))
+            if found is not None:
+                break
+        if found is None or sum(s.duration for s in found) >= before.sum():
+            break
+        best = found
+        if sum(s.duration for s in found) > before.sum() * (1.0 - STEP_GAIN):
+            break
+    return best
 
 
 def _shortest_alone(sol: list[ChordSpline], t_low: float, attempt) -> list[ChordSpline]:
@@ -510,7 +530,8 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
         rival = exact.faster_than(float(ref.sum()))  # solved anyway below, where it could win
         beat = math.inf if rival is None else sum(p.duration for p in rival)
         rest = np.concatenate([np.cumsum(ref[::-1])[::-1], [0.0]])  # the reference from piece k on
-        coupled, stats = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat)
+        coupled, stats = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat,
+                                          STEP_LPS_PER_S * (rest[0] - rest))
         plan = rival if coupled is None else exact.faster_than(sum(p.duration for p in coupled))
         if plan is None:  # the coupled plan, with the rolling horizon's fallbacks
             stats.nlp_solves = exact.stats.nlp_solves
@@ -524,7 +545,7 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
     return plan, stats
 
 
-def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=None):
+def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=None, budget=None):
     """The coupled plan of one run -> (trajectory pieces, CoupledStats); (None, CoupledStats)
     once ``give_up(pieces committed, their time)`` says so."""
     pieces = run.pieces
@@ -556,7 +577,7 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
         fastest[1:2] *= TIGHTEN_FLOOR  # the tightener shortens piece 1 down to this
         busy = tuple(f and p.length > FEED_IDLE * p.feed * t for f, p, t in zip(feeds, win, fastest))
         relaxed = window_lp(ns, busy, regions) if busy != feeds else None
-        geo = Geometry(win)
+        geo = Geometry(hz.frames[k:end])
         stats.windows += 1
 
         def attempt(durations):
@@ -575,6 +596,8 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             return sol if sol is not None and all(_exact_ok(s, p, hz.lim) for s, p in zip(sol, win)) else None
 
         timed = hz.stepped and len(win) > 1  # the duration step takes the tightener's place
+        # more steps while the run's LPs stay within budget for the reference time up to the window's end
+        tries = STEP_TRIES if budget is None or stats.lp_solves < budget[end] else 1
         free = not tail and not np.any(state.v) and not np.any(state.a)
 
         def step(sol):
@@ -594,7 +617,7 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
                 if len(win) == 1:  # a move between stops: its own duration is all there is
                     chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
                 elif timed:
-                    chosen = _duration_step(chosen, step, attempt)
+                    chosen = _duration_step(chosen, step, attempt, tries)
                 elif isinstance(win[1], ArcPiece):
                     chosen = _tighten_arc(chosen, attempt)
                 # a capped window's speed is bound by its own stopping distance: nothing to gain
@@ -603,9 +626,11 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
                 break
         if chosen is None and timed:  # step from the safe durations, feasible by construction
             found = attempt(t_safe)
-            better = _duration_step(found or safe, step, attempt)
+            better = _duration_step(found or safe, step, attempt, tries)
             if found is not None or better is not safe:
                 chosen = better
+        if chosen is None and len(tail) == len(win):  # the last window's own plan: nothing new to fit
+            chosen = safe
         if chosen is None:
             chosen = safe
             stats.fallbacks.append({"line": win[0].marks[0][1], "reason": "no window solve met the limits; continued the safe plan"})

@@ -30,10 +30,20 @@ MERGE_SHARE = 0.5
 MAX_MERGED = 64
 # Tangent change (rad) above which G61 treats a junction as a corner and stops there.
 CORNER_ANGLE = 1e-3
+# A turn this sharp (rad) is a reversal: every plan comes to rest there, so it ends a run (each
+# run is then planned, and compared with exact mode, on its own).
+REVERSAL_ANGLE = math.pi - 1e-6
 # An arc piece turns at most this much and has at most this many control points; longer arcs
 # are split into equal arc pieces. Arcs that one chord already covers stay chords.
-ARC_MAX_SWEEP = 0.5 * math.pi
+ARC_MAX_SWEEP = 0.25 * math.pi
 ARC_MAX_POINTS = 16
+# A programmed line at least this long (mm) is planned as LINE_PARTS equal chords. Each has its
+# own duration, so the blends at the line's ends get a finer time grid than one B-spline of
+# uniform spans gives them (line-arc-line at 0.01 mm: 1.86 -> 1.63 s); more parts shorten
+# what a window of at most max_window pieces sees ahead (the pocket at 0.2 mm: 6.01 s with 3,
+# 6.58 s with 4).
+LINE_SPLIT_MM = 12.0
+LINE_PARTS = 3
 
 
 @dataclass
@@ -250,9 +260,9 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
                 continue
             tol = opts.tolerance_for(item)
             if pieces and prev is not None and not pieces[-1].stop_after:
-                corner = _tangent_jump(prev, item) > CORNER_ANGLE
+                turn = _tangent_jump(prev, item)
                 exact = PathMode.EXACT_PATH in (prev.control.mode, item.control.mode)
-                if corner and exact:
+                if (turn > CORNER_ANGLE and exact) or turn >= REVERSAL_ANGLE:
                     pieces[-1].stop_after = True
                     pieces[-1].stop_line = prev.line
             new = _arc_pieces(item, tol) or _chords(item, tol)
@@ -271,7 +281,24 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
                 pieces[-1].dwell_after += item.seconds
     if pieces:
         pieces[-1].stop_after = True
-    return _mark_flat_axes(_merge_runs(pieces, tols))
+    return _mark_flat_axes(_split_lines(_merge_runs(pieces, tols)))
+
+
+def _split_lines(pieces: list[TubeChord]) -> list[TubeChord]:
+    """Every programmed line of at least LINE_SPLIT_MM as LINE_PARTS equal chords with its tube:
+    the end parts may use all of it for the blends, the middle keeps to the line."""
+    out: list[TubeChord] = []
+    for p in pieces:
+        if not p.straight or p.length < LINE_SPLIT_MM:
+            out.append(p)
+            continue
+        cuts = [p.a + (p.b - p.a) * (i / LINE_PARTS) for i in range(LINE_PARTS)] + [p.b]
+        for i in range(LINE_PARTS):
+            last = i == LINE_PARTS - 1
+            out.append(TubeChord(cuts[i], cuts[i + 1], p.radius, p.feed, p.rapid, list(p.marks),
+                                 p.stop_after and last, p.dwell_after if last else 0.0,
+                                 p.stop_line if last else 0, straight=0 < i < LINE_PARTS - 1))
+    return out
 
 
 def _mark_flat_axes(pieces: list[TubeChord]) -> list[TubeChord]:

@@ -84,21 +84,31 @@ def _feed_facets() -> tuple[np.ndarray, np.ndarray]:
 FACETS, FACET_OFFSETS = _feed_facets()
 
 
+# How far along the run frames looks for the turn a piece's in-plane normal points to.
+FRAME_REACH = 4
+
+
 def frames(pieces: list[TubeChord]) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(d, m1, m2) per piece: chord direction, in-plane normal towards the turn, binormal."""
+    """(d, m1, m2) per piece of a run: chord direction, in-plane normal towards the nearest
+    turn (the next piece's, else the previous one's, then further out), binormal. Taken over the
+    whole run, not per window: a piece keeps its tube rows from window to window, so the tail
+    a window commits to stays feasible in the next (the parts of a split line have collinear
+    neighbours, and a window's first part once got its normal from an axis, out of its plane)."""
     out = []
     for k, p in enumerate(pieces):
         d = p.direction
         ref = None
-        for q in (pieces[k + 1] if k + 1 < len(pieces) else None, pieces[k - 1] if k else None):
-            if q is not None:
-                w = q.direction - (q.direction @ d) * d
-                if np.linalg.norm(w) > 1e-9:
-                    ref = w
-                    break
-        if ref is None:
-            axis = np.eye(3)[int(np.argmin(np.abs(d)))]
-            ref = axis - (axis @ d) * d
+        for step in range(1, FRAME_REACH + 1):
+            for q in (pieces[k + step] if k + step < len(pieces) else None, pieces[k - step] if k >= step else None):
+                if q is not None and ref is None:
+                    w = q.direction - (q.direction @ d) * d
+                    if np.linalg.norm(w) > 1e-9:
+                        ref = w
+            if ref is not None:
+                break
+        if ref is None:  # a straight stretch: in its plane where it has one
+            axis = np.eye(3)[int(np.argmax(p.flat)) if any(p.flat) else int(np.argmin(np.abs(d)))]
+            ref = np.cross(axis, d) if any(p.flat) else axis - (axis @ d) * d
         m1 = ref / np.linalg.norm(ref)
         out.append((d, m1, np.cross(d, m1)))
     return out
@@ -106,10 +116,11 @@ def frames(pieces: list[TubeChord]) -> list[tuple[np.ndarray, np.ndarray, np.nda
 
 class Geometry:
     """A window's numbers that do not depend on the durations, shared by all of its solves
-    (for one list of pieces, one start point and one list of control-point counts)."""
+    (for one list of pieces, one start point and one list of control-point counts); ``frames``:
+    the window's slice of its run's frames."""
 
-    def __init__(self, pieces: list[TubeChord]):
-        self.frames = frames(pieces)
+    def __init__(self, frames: list):
+        self.frames = frames
         self.tubes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
