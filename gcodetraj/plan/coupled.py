@@ -355,7 +355,7 @@ def _tighten_arc(sol: list[ChordSpline], attempt) -> list[ChordSpline]:
 
 def _duration_step(sol: list[ChordSpline], step, attempt, tries: int) -> list[ChordSpline]:
     """Sequential-LP steps on the window's durations (``step``: WindowLP.step), at most
-    STEP_TRIES. Each step is confirmed by the fixed-duration LP and the exact check (``attempt``)
+    ``tries``. Each step is confirmed by the fixed-duration LP and the exact check (``attempt``)
     at the first of STEP_FRACS of its change they accept (the joins are linearised, so a full
     step can miss by more than a piece at its limits can absorb); the steps stop at one no share
     of which is accepted, or that gains less than STEP_GAIN. Never a plan that failed the check,
@@ -369,10 +369,11 @@ def _duration_step(sol: list[ChordSpline], step, attempt, tries: int) -> list[Ch
             found = attempt(before + frac * (after - before))
             if found is not None:
                 break
-        if found is None or sum(s.duration for s in found) >= before.sum():
+        total = math.inf if found is None else sum(s.duration for s in found)
+        if total >= before.sum():
             break
         best = found
-        if sum(s.duration for s in found) > before.sum() * (1.0 - STEP_GAIN):
+        if total > before.sum() * (1.0 - STEP_GAIN):
             break
     return best
 
@@ -629,11 +630,11 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             better = _duration_step(found or safe, step, attempt, tries)
             if found is not None or better is not safe:
                 chosen = better
-        if chosen is None and len(tail) == len(win):  # the last window's own plan: nothing new to fit
-            chosen = safe
         if chosen is None:
             chosen = safe
-            stats.fallbacks.append({"line": win[0].marks[0][1], "reason": "no window solve met the limits; continued the safe plan"})
+            if len(tail) < len(win):  # a window of the committed tail alone keeps its checked plan
+                stats.fallbacks.append({"line": win[0].marks[0][1],
+                                        "reason": "no window solve met the limits; continued the safe plan"})
         head = chosen[0]
         ctrl = head.ctrl.copy()
         ctrl[:3] = start_points(state, head.duration, len(ctrl))

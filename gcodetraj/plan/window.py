@@ -97,21 +97,28 @@ def frames(pieces: list[TubeChord]) -> list[tuple[np.ndarray, np.ndarray, np.nda
     out = []
     for k, p in enumerate(pieces):
         d = p.direction
-        ref = None
-        for step in range(1, FRAME_REACH + 1):
-            for q in (pieces[k + step] if k + step < len(pieces) else None, pieces[k - step] if k >= step else None):
-                if q is not None and ref is None:
-                    w = q.direction - (q.direction @ d) * d
-                    if np.linalg.norm(w) > 1e-9:
-                        ref = w
-            if ref is not None:
-                break
-        if ref is None:  # a straight stretch: in its plane where it has one
-            axis = np.eye(3)[int(np.argmax(p.flat)) if any(p.flat) else int(np.argmin(np.abs(d)))]
-            ref = np.cross(axis, d) if any(p.flat) else axis - (axis @ d) * d
+        ref = _nearest_turn(pieces, k)
+        if ref is None and any(p.flat):  # a straight planar stretch: the normal in its plane
+            ref = np.cross(np.eye(3)[int(np.argmax(p.flat))], d)
+        elif ref is None:
+            axis = np.eye(3)[int(np.argmin(np.abs(d)))]
+            ref = axis - (axis @ d) * d
         m1 = ref / np.linalg.norm(ref)
         out.append((d, m1, np.cross(d, m1)))
     return out
+
+
+def _nearest_turn(pieces: list[TubeChord], k: int) -> np.ndarray | None:
+    """The part of the nearest non-collinear neighbour's direction across piece k's (the next
+    piece first, then the previous, then further out, FRAME_REACH each way); None if none."""
+    d = pieces[k].direction
+    for step in range(1, FRAME_REACH + 1):
+        for j in (k + step, k - step):
+            if 0 <= j < len(pieces):
+                w = pieces[j].direction - (pieces[j].direction @ d) * d
+                if np.linalg.norm(w) > 1e-9:
+                    return w
+    return None
 
 
 class Geometry:
