@@ -168,6 +168,24 @@ def test_exact_check_rejects_violations():
     assert not _exact_ok(good, fed, lim)
 
 
+def test_exact_check_holds_the_tubes_capsule():
+    """A control point may lie past a chord's end by a solver's 1e-8 mm (within the radius of
+    the end point, so within the tolerance), not past the capsule round the chord."""
+    lim = MachineConfig().limits.to_limits()
+    piece = TubeChord(np.zeros(3), np.array([10.0, 0, 0]), 0.1, np.inf, False, [(0.0, 1)])
+    good = rest_to_rest(piece, 8, lim)
+
+    def moved(j, offset):
+        ctrl = good.ctrl.copy()
+        ctrl[j] += offset
+        return ChordSpline(ctrl, good.duration * 10)  # slow: only the tube can fail
+
+    assert _exact_ok(moved(0, [-3e-8, 0.05, 0]), piece, lim)  # behind the start by HiGHS's tolerance
+    assert _exact_ok(moved(-1, [0.06, 0.079, 0]), piece, lim)  # past the end, 0.0988 mm from it
+    assert not _exact_ok(moved(-1, [0.06, 0.081, 0]), piece, lim)  # 0.1008 mm from the end
+    assert not _exact_ok(moved(0, [-0.101, 0, 0]), piece, lim)
+
+
 def test_rest_to_rest_is_tight():
     lim = MachineConfig().limits.to_limits()
     piece = TubeChord(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
@@ -362,6 +380,22 @@ def test_long_lines_are_three_pieces_with_the_lines_tube():
     assert all(p.radius == pieces[3].radius and p.marks == [(0.0, segs[0].line)] for p in parts)
     assert np.allclose(parts[0].a, segs[0].start) and np.allclose(parts[2].b, [30, 0, 0])
     assert [p.stop_after for p in pieces] == [False, False, False, True]
+
+
+def test_collinear_lines_are_split_as_one_line():
+    """Collinear lines merge into one chord, which is split like a line; each part's marks
+    name the move it starts in and the moves that start within it, from the part's start."""
+    segs = polyline([[0, 0, 0], [15, 0, 0], [30, 0, 0], [30, 5, 0]])
+    pieces = build_pieces(Program("c.nc", segs[0].start, segs), PlannerOptions(tolerance=0.2))
+    assert len(pieces) == 4
+    assert [p.straight for p in pieces[:3]] == [False, True, False]
+    first, second = segs[0].line, segs[1].line
+    assert pieces[0].marks == [(0.0, first)]
+    assert pieces[1].marks == [(0.0, first), (pytest.approx(5.0), second)]
+    assert pieces[2].marks == [(0.0, second)]
+    bent = build_pieces(Program("b.nc", segs[0].start, polyline([[0, 0, 0], [20, 0.05, 0], [30, 0, 0]])),
+                        PlannerOptions(tolerance=0.2))
+    assert len(bent) == 1 and not bent[0].straight  # merged, 0.05 mm off its chord: not a line
 
 
 def test_a_reversal_ends_a_run():

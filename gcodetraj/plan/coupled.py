@@ -165,12 +165,16 @@ def _exact_ok(pp: ChordSpline, p: TubeChord, lim: Limits) -> bool:
     across = rel - np.outer(along, p.direction)
     lateral = np.linalg.norm(across, axis=1)
     slack = CHECK_SLACK * max(1.0, p.length)
-    inside = lateral <= p.radius + slack
-    if p.bulge is not None:  # the arc's side of the chord reaches further, within its plane
+    # The tube's capsule: within the radius of the chord, its ends included. A cylinder cut at
+    # the ends rejected junction points HiGHS put 1e-8 mm behind a chord's start (its tolerance,
+    # not a defect): sshape.ngc at 0.2 mm lost a third of its window solves to that.
+    beyond = np.maximum(0.0, np.maximum(-along, along - p.length))
+    inside = np.hypot(lateral, beyond) <= p.radius + slack
+    if p.bulge is not None:  # the arc's side of the chord reaches further, within its plane and ends
         toward = across @ p.bulge
         in_plane = np.linalg.norm(across - np.outer(toward, p.bulge), axis=1) <= slack
-        inside |= in_plane & (toward >= 0) & (toward <= p.bulge_room + slack)
-    return bool(np.all(inside) and np.all(along >= -slack) and np.all(along <= p.length + slack))
+        inside |= in_plane & (toward >= 0) & (toward <= p.bulge_room + slack) & (beyond <= slack)
+    return bool(np.all(inside))
 
 
 def _end_state(pp: ChordSpline) -> State:
@@ -606,10 +610,10 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             return window_lp(ns, feeds, regions, True).step(win, sol, state, tuple(hz.lim), geo, free, STEP_REACH)
 
         rungs = [(1 - lam) * t_ref + lam * t_safe for lam in LADDER]
-        if timed and len(tail) > 1:  # warm start: the last window's stepped durations for the
-            warm = t_ref.copy()      # tail but its last piece (it came to rest there), the reference after
+        if timed and len(tail) > 1:  # warm start in place of the reference: the last window's stepped
+            warm = t_ref.copy()      # durations for the tail but its last piece (it came to rest there)
             warm[:len(tail) - 1] = t_safe[:len(tail) - 1]
-            rungs.insert(0, warm)
+            rungs[0] = warm  # (where it fails, the reference, faster still on the tail, failed too)
         if len(win) == 1 and tail:  # the committed tail alone: its duration is fixed, nothing to solve
             chosen = safe
         for rung in rungs if chosen is None else ():

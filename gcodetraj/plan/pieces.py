@@ -28,6 +28,9 @@ CHORD_SHARE = 0.25
 ARC_CHORD_SHARE = 0.5
 MERGE_SHARE = 0.5
 MAX_MERGED = 64
+# Merged programmed lines whose vertices lie within this share of the tolerance of their chord
+# are one straight line (split like one: sshape.ngc's two collinear lines at 0.01 mm, 3.49 -> 3.41 s).
+COLLINEAR = 1e-3
 # Tangent change (rad) above which G61 treats a junction as a corner and stops there.
 CORNER_ANGLE = 1e-3
 # A turn this sharp (rad) is a reversal: every plan comes to rest there, so it ends a run (each
@@ -60,7 +63,7 @@ class TubeChord:
     stop_after: bool = False  # the machine must be at rest at b
     dwell_after: float = 0.0  # seconds held at b
     stop_line: int = 0  # source line of the stop or dwell at b
-    straight: bool = False  # a single programmed line: only its ends may leave the chord
+    straight: bool = False  # a programmed line (or collinear lines): only its ends may leave the chord
     flat: tuple[bool, bool, bool] = (False, False, False)  # axes this piece and its neighbours keep still
     # A chord of a planar circular arc: the band beyond the chord on the arc's side is wider.
     bulge: np.ndarray | None = None  # unit, in the arc's plane, from the chord towards the arc
@@ -234,7 +237,9 @@ def _merge_runs(pieces: list[TubeChord], tols: list[float]) -> list[TubeChord]:
             last = pieces[best]
             out.append(
                 TubeChord(a, b, tol - own_dev - float(perp.max()), first.feed, first.rapid, marks,
-                      last.stop_after, last.dwell_after, last.stop_line)
+                      last.stop_after, last.dwell_after, last.stop_line,
+                      straight=all(pieces[k].straight for k in range(i, best + 1))
+                      and float(perp.max()) <= COLLINEAR * tol)
             )
         i = best + 1
     return out
@@ -293,9 +298,13 @@ def _split_lines(pieces: list[TubeChord]) -> list[TubeChord]:
             out.append(p)
             continue
         cuts = [p.a + (p.b - p.a) * (i / LINE_PARTS) for i in range(LINE_PARTS)] + [p.b]
+        part = p.length / LINE_PARTS
         for i in range(LINE_PARTS):
             last = i == LINE_PARTS - 1
-            out.append(TubeChord(cuts[i], cuts[i + 1], p.radius, p.feed, p.rapid, list(p.marks),
+            s0, s1 = i * part, (i + 1) * part  # the part's marks: the move it starts in, then the rest
+            marks = [(0.0, [m for m in p.marks if m[0] <= s0][-1][1])] + [(d - s0, line) for d, line in p.marks
+                                                                          if s0 < d < s1]
+            out.append(TubeChord(cuts[i], cuts[i + 1], p.radius, p.feed, p.rapid, marks,
                                  p.stop_after and last, p.dwell_after if last else 0.0,
                                  p.stop_line if last else 0, straight=0 < i < LINE_PARTS - 1))
     return out

@@ -71,6 +71,18 @@ def operators(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(np.asarray(derivative_operator(knots, DEGREE, r)) for r in (1, 2, 3))
 
 
+@lru_cache(maxsize=None)
+def _band(n: int, r: int) -> np.ndarray:
+    """(n - r, r + 1): the points each r-th derivative control point depends on (j .. j + r)."""
+    return np.arange(n - r)[:, None] + np.arange(r + 1)
+
+
+@lru_cache(maxsize=None)
+def banded(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``operators(n)`` by bands: row j of the r-th derivative operator at points j .. j + r, (n - r, r + 1)."""
+    return tuple(op[np.arange(n - r)[:, None], _band(n, r)] for r, op in enumerate(operators(n), 1))
+
+
 def _feed_facets() -> tuple[np.ndarray, np.ndarray]:
     """Facet normals (cos, sin) and offsets of the polygon inscribed in the unit circle."""
     ang = np.concatenate([FEED_ANGLES, -FEED_ANGLES[1:-1][::-1]])
@@ -191,9 +203,10 @@ class WindowLP:
         sigma = self.n_points + k
         if kind in ("tube", "region"):  # rows per point, each touching the point's 3 coordinates
             return np.repeat(idx, 5 if kind == "tube" else self.regions[k], axis=0)
-        if kind.startswith("lim"):  # per axis, each derivative control point over all points
-            m = n - int(kind[3])
-            c = np.stack([idx[:, ax] for ax in range(3) for _ in range(m)])
+        if kind.startswith("lim"):  # per axis, each derivative control point over the r + 1 points it depends on
+            r = int(kind[3])
+            c = np.concatenate([idx[_band(n, r), ax] for ax in range(3)])
+            m = n - r
             if self.timed:
                 c = np.tile(np.hstack([c, np.full((3 * m, 1), sigma)]), (2, 1))
             return c
@@ -261,10 +274,10 @@ class WindowLP:
                 hi.append(th)
             elif kind.startswith("lim"):  # rows scaled to bounds of +-1 for the solver
                 r = int(kind[3])
-                op = (d1, d2, d3)[r - 1]
+                op = banded(n)[r - 1]
                 lim = (vmax, amax, jmax)[r - 1] * T[k] ** r
-                rows = (op.reshape(1, -1) / lim[:, None]).reshape(3 * op.shape[0], n)
-                m = 3 * op.shape[0]
+                rows = (op[None] / lim[:, None, None]).reshape(-1, r + 1)
+                m = len(rows)
                 if self.timed:  # |D P| <= lim T^r (1 + r sigma), the tangent of (1 + sigma)^r
                     vals.append(np.concatenate([np.hstack([rows, np.full((m, 1), -r)]),
                                                 np.hstack([rows, np.full((m, 1), r)])]).reshape(-1))
