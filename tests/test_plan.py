@@ -377,6 +377,7 @@ def test_long_lines_are_three_pieces_with_the_lines_tube():
     parts = pieces[:3]
     assert [p.length for p in parts] == pytest.approx([10.0] * 3)
     assert [p.straight for p in parts] == [False, True, False]
+    assert not pieces[3].straight  # a short line is all blends: all of its tube
     assert all(p.radius == pieces[3].radius and p.marks == [(0.0, segs[0].line)] for p in parts)
     assert np.allclose(parts[0].a, segs[0].start) and np.allclose(parts[2].b, [30, 0, 0])
     assert [p.stop_after for p in pieces] == [False, False, False, True]

@@ -12,7 +12,7 @@ spans each have their own convex region inside the arc's tolerance band (arc_reg
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -63,7 +63,9 @@ class TubeChord:
     stop_after: bool = False  # the machine must be at rest at b
     dwell_after: float = 0.0  # seconds held at b
     stop_line: int = 0  # source line of the stop or dwell at b
-    straight: bool = False  # a programmed line (or collinear lines): only its ends may leave the chord
+    # a programmed line (or collinear lines); after _split_lines only a long line's middle part,
+    # which keeps to the line
+    straight: bool = False
     flat: tuple[bool, bool, bool] = (False, False, False)  # axes this piece and its neighbours keep still
     # A chord of a planar circular arc: the band beyond the chord on the arc's side is wider.
     bulge: np.ndarray | None = None  # unit, in the arc's plane, from the chord towards the arc
@@ -291,11 +293,13 @@ def build_pieces(program: Program, opts: PlannerOptions) -> list[TubeChord]:
 
 def _split_lines(pieces: list[TubeChord]) -> list[TubeChord]:
     """Every programmed line of at least LINE_SPLIT_MM as LINE_PARTS equal chords with its tube:
-    the end parts may use all of it for the blends, the middle keeps to the line."""
+    the end parts may use all of it for the blends, the middle keeps to the line. A shorter line
+    is all blends: it may use all of its tube (held to the line, the middle point of a 1 mm line
+    between two corners pinned the path there: gemini.ngc at 0.01 mm 3.31 -> 3.05 s)."""
     out: list[TubeChord] = []
     for p in pieces:
         if not p.straight or p.length < LINE_SPLIT_MM:
-            out.append(p)
+            out.append(replace(p, straight=False) if p.straight else p)
             continue
         cuts = [p.a + (p.b - p.a) * (i / LINE_PARTS) for i in range(LINE_PARTS)] + [p.b]
         part = p.length / LINE_PARTS

@@ -40,8 +40,8 @@ HIGHS_OPTIONS = {"output_flag": False, "threads": 1, "simplex_scale_strategy": 0
 # A junction point within JUNCTION*r along and across the chord end is within r of the vertex,
 # so the programmed corner is never cut by more than the tolerance.
 JUNCTION = math.sqrt(0.5)
-# Share of the tube the middle control points of a programmed straight line may use: the
-# blends at its ends need the room, its middle does not.
+# Share of the tube the middle control points of a long line's middle part (pieces._split_lines)
+# may use: the blends at the line's ends, its other parts, need the room; its middle does not.
 STRAIGHT_BAND = 0.05
 # Feed polygon in the turning plane: vertices on the speed circle at these angles from the chord.
 FEED_ANGLES = np.deg2rad([0, 4, 12, 30, 60, 100, 140, 180])
@@ -355,7 +355,7 @@ class WindowLP:
                     high[:, 1] = off[1] + wide
                 else:
                     low[:, 1] = off[1] - wide
-        if p.straight and n > 6:  # the middle of a programmed line stays on it
+        if p.straight and n > 6:  # the middle of a long line stays on it
             inner = STRAIGHT_BAND * h
             low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
             high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
