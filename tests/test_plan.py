@@ -186,6 +186,17 @@ def test_exact_check_holds_the_tubes_capsule():
     assert not _exact_ok(moved(0, [-0.101, 0, 0]), piece, lim)
 
 
+@pytest.mark.parametrize("n", [7, 10, 16, 40])
+def test_limit_rows_hold_all_of_each_derivative_control_point(n):
+    """The LP's limit rows list only points j .. j + r for the r-th derivative control point j:
+    every entry of the operator outside that band is zero, so no term is dropped."""
+    for r, (op, band) in enumerate(zip(operators(n), window.banded(n)), 1):
+        rebuilt = np.zeros_like(op)
+        for j in range(n - r):
+            rebuilt[j, j:j + r + 1] = band[j]
+        assert np.array_equal(rebuilt, op), r
+
+
 def test_rest_to_rest_is_tight():
     lim = MachineConfig().limits.to_limits()
     piece = TubeChord(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
