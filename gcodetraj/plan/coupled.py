@@ -116,17 +116,21 @@ def path_caps(p: TubeChord, lim: Limits) -> tuple[float, float, float]:
 
 def _arc_caps(p: ArcPiece, lim: Limits) -> tuple[float, float, float]:
     """path_caps on an arc piece: the worst of its tangents, and the speed at which going round
-    at the band's outer radius needs the axes' acceleration and jerk (the reference's guess)."""
+    at the band's outer radius needs the axes' acceleration and jerk in their best direction
+    (the reference's guess, optimistic like the rest of it)."""
     arc = p.arc
     t = np.linspace(0.0, arc.sweep, 9)
     tangents, normals = arc.tangent(t), arc.unit(t)
 
-    def cap(dirs, limit):
-        return min(reference.axis_caps(d, limit) for d in dirs)
+    def cap(dirs, limit, pick=min):
+        return pick(reference.axis_caps(d, limit) for d in dirs)
 
+    # Going round, the axes' best direction (45 deg to them on a circle in a coordinate plane):
+    # the plans blend through where the normal is along an axis, so the worst one made the guess
+    # pessimistic (OMG-tools pocket at 0.2 mm: 40 mm/s guessed, 48-57 planned; 6.014 -> 6.000 s).
     r = arc.r_out
-    v = min(p.feed, cap(tangents, lim.vmax), math.sqrt(r * cap(normals, lim.amax)),
-            (r * r * cap(tangents, lim.jmax)) ** (1.0 / 3.0))
+    v = min(p.feed, cap(tangents, lim.vmax), math.sqrt(r * cap(normals, lim.amax, max)),
+            (r * r * cap(tangents, lim.jmax, max)) ** (1.0 / 3.0))
     return v, cap(tangents, lim.amax), cap(tangents, lim.jmax)
 
 
