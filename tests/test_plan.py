@@ -197,6 +197,23 @@ def test_limit_rows_hold_all_of_each_derivative_control_point(n):
         assert np.array_equal(rebuilt, op), r
 
 
+def test_arc_reference_goes_round_in_the_axes_best_direction():
+    """An arc piece's reference speed: the circle at the band's outer radius with the centripetal
+    acceleration and jerk the axes allow in their best direction (45 deg to X and Y), so the guess
+    is not below what the plans reach (the worst direction guessed 40 mm/s on the pocket's R3
+    corners, where plans reach 48-57)."""
+    from gcodetraj.plan.pieces import ArcPiece
+
+    program = load_program(str(Path(__file__).resolve().parents[1] / "samples" / "pocket.ngc"))
+    config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
+    arc = next(p for p in build_pieces(program, config.planner) if isinstance(p, ArcPiece))
+    lim = config.limits.to_limits()
+    r = arc.arc.r_out
+    v = coupled.path_caps(arc, lim)[0]
+    assert v == pytest.approx(min(np.sqrt(r * A * np.sqrt(2)), (r * r * J * np.sqrt(2)) ** (1 / 3)), rel=1e-9)
+    assert v > np.sqrt(r * A) * 1.1  # not the worst direction's
+
+
 def test_rest_to_rest_is_tight():
     lim = MachineConfig().limits.to_limits()
     piece = TubeChord(np.zeros(3), np.array([10.0, 5.0, 0]), 0.1, np.inf, False, [(0.0, 1)])
