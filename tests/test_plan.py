@@ -16,7 +16,7 @@ from gcodetraj.geometry.base import Dwell, PathControl, PathMode, Program
 from gcodetraj.geometry.line import Line
 from gcodetraj.plan import coupled, window
 from gcodetraj.plan.coupled import _exact_ok, plan_coupled, rest_to_rest
-from gcodetraj.plan.pieces import TubeChord, build_pieces
+from gcodetraj.plan.pieces import ArcPiece, TubeChord, build_pieces
 from gcodetraj.plan.window import ChordSpline, operators
 
 V, A, J = 80.0, 500.0, 10000.0
@@ -202,8 +202,6 @@ def test_arc_reference_goes_round_in_the_axes_best_direction():
     acceleration and jerk the axes allow in their best direction (45 deg to X and Y), so the guess
     is not below what the plans reach (the worst direction guessed 40 mm/s on the pocket's R3
     corners, where plans reach 48-57)."""
-    from gcodetraj.plan.pieces import ArcPiece
-
     program = load_program(str(Path(__file__).resolve().parents[1] / "samples" / "pocket.ngc"))
     config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
     arc = next(p for p in build_pieces(program, config.planner) if isinstance(p, ArcPiece))
