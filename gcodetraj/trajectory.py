@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gcodetraj.spline.bspline import clamped_knots, derivative_operator, nonzero_basis
+from gcodetraj.spline.bspline import clamped_knots, derivative_control_points, nonzero_basis
 
 
 @dataclass(frozen=True)
@@ -83,8 +83,7 @@ class Trajectory:
             self._index_in_group[members] = np.arange(len(members))
             ctrl = np.stack([self.pieces[k].ctrl for k in members])  # (m, n, 3)
             knots = clamped_knots(degree, n)
-            derivs = [np.einsum("ij,mjd->mid", derivative_operator(knots, degree, r), ctrl)
-                      for r in range(min(degree, 3) + 1)]
+            derivs = [derivative_control_points(ctrl, knots, degree, r, axis=1) for r in range(min(degree, 3) + 1)]
             self._groups.append((degree, knots, derivs))
 
     def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

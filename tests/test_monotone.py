@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from gcodetraj.config import MachineConfig
 from gcodetraj.geometry.base import PathControl, Program
 from gcodetraj.geometry.line import Line
-from gcodetraj.plan import coupled, stretches
+from gcodetraj.plan import coupled, polish, stretches
 from gcodetraj.plan.coupled import plan_coupled
 
 V, A, J = 80.0, 500.0, 10000.0
@@ -43,12 +43,14 @@ def test_square_at_f600_is_not_slower_with_ten_times_the_limits():
 
 def test_limit_blind_point_count_breaks_it(monkeypatch):
     """The check above fails with the old count, taken from v a / j instead of the length, when
-    exact mode's stop-at-every-corner plan (stretches.py, faster there) is not compared."""
+    exact mode's stop-at-every-corner plan (stretches.py, faster there) is not compared and the
+    rolling horizon's plan is not polished (polish.py, which retimes it: 4.18 against 4.03 s)."""
     def old(self, p, most):
         scale = float(np.min(self.lim.vmax) * np.min(self.lim.amax) / np.min(self.lim.jmax))
         return int(np.clip(coupled.MIN_CONTROL + round(2 * p.length / scale), coupled.MIN_CONTROL, most))
     monkeypatch.setattr(coupled._Horizon, "points", old)
     monkeypatch.setattr(stretches.ExactRun, "faster_than", lambda self, time: None)
+    monkeypatch.setattr(polish, "refine_factor", lambda ns, reference_time: 0)
     assert motion(square(10.0), (10.0, 10.0, 10.0)) > 1.2 * motion(square(10.0))
 
 

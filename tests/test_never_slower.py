@@ -80,7 +80,7 @@ def test_chain_bounds_are_below_exact_mode(name):
         assert 0.0 < bound <= took
 
 
-def test_a_coupled_plan_that_cannot_win_is_given_up_early(monkeypatch):
+def test_a_coupled_plan_that_cannot_win_is_given_up_early(monkeypatch, rolling_horizon_only):
     """tut.ngc at 0.001 mm: exact mode wins its long middle run (between the reversals). The
     rolling horizon stops once its time so far plus EXACT_FIRST of the reference for the rest
     reaches exact mode's, with the same plan as planning to the end, and a fraction of its LPs."""

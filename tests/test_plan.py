@@ -100,7 +100,7 @@ def test_dwell_is_held_at_rest():
     assert len(held) == 1 and held[0].duration == 0.5
 
 
-def test_fallback_when_every_solve_fails(monkeypatch):
+def test_fallback_when_every_solve_fails(monkeypatch, rolling_horizon_only):
     """With no QP ever succeeding, the safe plan (stop at every chord end) still meets everything."""
 
     class Failing:
@@ -122,7 +122,7 @@ def test_fallback_when_every_solve_fails(monkeypatch):
     assert 0 < len(res.stats.fallbacks) < res.stats.windows
 
 
-def test_tightening_shortens_and_keeps_limits(monkeypatch):
+def test_tightening_shortens_and_keeps_limits(monkeypatch, rolling_horizon_only):
     """Shortening piece 1 after the first feasible rung beats the rung, within every limit (the
     plain duration search, without the sequential LP that replaces it on short runs)."""
     monkeypatch.setattr(coupled, "STEP_MAX_PIECES", 0)
@@ -355,7 +355,7 @@ def test_duration_step_keeps_only_confirmed_plans():
     assert coupled._duration_step(base, lambda sol: None, attempt_from(0.0), 6) is base
 
 
-def test_optimistic_steps_are_caught_by_the_exact_check(monkeypatch):
+def test_optimistic_steps_are_caught_by_the_exact_check(monkeypatch, rolling_horizon_only):
     """A step that proposes durations far too short (a broken linearisation) never reaches the
     table: its confirmation fails and the plan still holds every limit and the tolerance."""
     prog, segs = line_arc_line()
@@ -367,7 +367,7 @@ def test_optimistic_steps_are_caught_by_the_exact_check(monkeypatch):
     assert res.trajectory.duration > good.trajectory.duration
 
 
-def test_timed_windows_are_never_slower_than_their_start(monkeypatch):
+def test_timed_windows_are_never_slower_than_their_start(monkeypatch, rolling_horizon_only):
     """Every window's duration step returns a plan the fixed-duration LP and the exact check
     accepted (or its start), never longer than its start; and on the line-arc-line at 0.2 mm the
     plan beats the plain duration search (OMG-tools 1.546 s)."""

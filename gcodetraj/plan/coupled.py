@@ -25,7 +25,7 @@ from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
 from gcodetraj.limits import Limits
 from gcodetraj.numerics import CHECK_SLACK
-from gcodetraj.plan import compress, reference
+from gcodetraj.plan import compress, polish, reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import ArcPiece, TubeChord, build_pieces
 from gcodetraj.plan.stretches import ExactRun, exact_runs
@@ -539,24 +539,33 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
         rival = exact.faster_than(float(ref.sum()))  # solved anyway below, where it could win
         beat = math.inf if rival is None else sum(p.duration for p in rival)
         rest = np.concatenate([np.cumsum(ref[::-1])[::-1], [0.0]])  # the reference from piece k on
-        coupled, stats = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat,
-                                          STEP_LPS_PER_S * (rest[0] - rest))
+        refine = polish.refine_factor(hz.ns, float(ref.sum())) if len(run.pieces) > 1 else 0
+        if refine:  # the polish times the run: the rolling horizon only finds a feasible start
+            coupled, stats = _rolling_horizon(run, hz, progress, search=False)
+            coupled = _polish(run, hz, coupled, stats, refine)
+        else:
+            coupled, stats = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat,
+                                              STEP_LPS_PER_S * (rest[0] - rest))
         plan = rival if coupled is None else exact.faster_than(sum(p.duration for p in coupled))
         if plan is None:  # the coupled plan, with the rolling horizon's fallbacks
-            stats.nlp_solves = exact.stats.nlp_solves
+            stats.nlp_solves += exact.stats.nlp_solves
             return coupled, stats
         if coupled is None and progress is not None:
             progress(run.first + len(run.pieces), run.total)
     elif progress is not None:
         progress(run.first + len(run.pieces), run.total)
     stats.fallbacks = list(exact.stats.fallbacks)
-    stats.nlp_solves = exact.stats.nlp_solves
+    stats.nlp_solves += exact.stats.nlp_solves
     return plan, stats
 
 
-def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=None, budget=None):
+def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=None, budget=None,
+                     search: bool = True):
     """The coupled plan of one run -> (trajectory pieces, CoupledStats); (None, CoupledStats)
-    once ``give_up(pieces committed, their time)`` says so."""
+    once ``give_up(pieces committed, their time)`` says so. Without ``search`` each window takes
+    its first feasible rung as it is (a start for the polish, which finds the same optimum from
+    it: the OMG-tools pocket at 0.2 mm 5.97595 against 5.97591 s from the searched plan, in a
+    quarter of the LPs)."""
     pieces = run.pieces
     spent = 0.0
     stats = CoupledStats(pieces=len(pieces))
@@ -622,20 +631,21 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             chosen = safe
         for rung in rungs if chosen is None else ():
             chosen = attempt(rung)
-            if chosen is not None:
-                if len(win) == 1:  # a move between stops: its own duration is all there is
-                    chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
-                elif timed:
-                    chosen = _duration_step(chosen, step, attempt, tries)
-                elif isinstance(win[1], ArcPiece):
-                    chosen = _tighten_arc(chosen, attempt)
-                # a capped window's speed is bound by its own stopping distance: nothing to gain
-                elif not hz.capped(k, end):
-                    chosen = tighten(chosen, attempt)
-                break
+            if chosen is None:
+                continue
+            if len(win) == 1:  # a move between stops: its own duration is all there is
+                chosen = _shortest_alone(chosen, float(t_ref[0]), attempt)
+            elif search and timed:
+                chosen = _duration_step(chosen, step, attempt, tries)
+            elif search and isinstance(win[1], ArcPiece):
+                chosen = _tighten_arc(chosen, attempt)
+            # a capped window's speed is bound by its own stopping distance: nothing to gain
+            elif search and not hz.capped(k, end):
+                chosen = tighten(chosen, attempt)
+            break
         if chosen is None and timed:  # step from the safe durations, feasible by construction
             found = attempt(t_safe)
-            better = _duration_step(found or safe, step, attempt, tries)
+            better = _duration_step(found or safe, step, attempt, tries) if search else found
             if found is not None or better is not safe:
                 chosen = better
         if chosen is None:
@@ -651,12 +661,10 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             line = win[0].marks[0][1]
             raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
                                   SourceSpot(run.file, line))
-        out.append(TrajectoryPiece(head.ctrl, head.duration, 3, _line_marks(head, win[0])))
+        _emit(out, head, win[0])
         state = _end_state(head)
         if win[0].stop_after:
             state = State(win[0].b.copy(), np.zeros(3), np.zeros(3))
-            if win[0].dwell_after > 0:
-                out.append(TrajectoryPiece.dwell(state.p, win[0].dwell_after, win[0].stop_line))
         tail = list(chosen[1:])
         k += 1
         spent += head.duration + win[0].dwell_after * win[0].stop_after
@@ -665,3 +673,41 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
         if progress is not None:
             progress(run.first + k, run.total)
     return out, stats
+
+
+def _emit(out: list[TrajectoryPiece], spline: ChordSpline, piece: TubeChord) -> None:
+    """Append a checked piece to the trajectory, and the dwell programmed after it."""
+    out.append(TrajectoryPiece(spline.ctrl, spline.duration, 3, _line_marks(spline, piece)))
+    if piece.stop_after and piece.dwell_after > 0:
+        out.append(TrajectoryPiece.dwell(piece.b.copy(), piece.dwell_after, piece.stop_line))
+
+
+def _polish(run: Run, hz: _Horizon, planned: list[TrajectoryPiece], stats: CoupledStats,
+            refine: int) -> list[TrajectoryPiece]:
+    """The run's plan polished by one NLP (polish.py) where every piece of its proposal,
+    stitched to the previous one's end state and brought to rest at the end, passes the exact
+    check and the whole is faster; else the plan as it was."""
+    pieces = run.pieces
+    plans = []
+    for tp, p in zip(planned, pieces):
+        plan = ChordSpline(tp.ctrl, tp.duration)
+        fine = polish.refined(plan, refine)  # the same curve; an arc piece's regions are per span, so checked
+        plans.append(fine if _exact_ok(fine, p, hz.lim) else plan)
+    stats.nlp_solves += 1
+    proposal = polish.polished(pieces, plans, run.start, hz.lim, hz.frames,
+                               tuple(feed_can_bind(p, hz.lim) for p in pieces))
+    if proposal is None:
+        return planned
+    state = State(np.array(run.start, dtype=float), np.zeros(3), np.zeros(3))
+    out: list[TrajectoryPiece] = []
+    for k, (s, p) in enumerate(zip(proposal, pieces)):
+        ctrl = s.ctrl.copy()
+        ctrl[:3] = start_points(state, s.duration, len(ctrl))
+        if k == len(pieces) - 1:  # at rest: the last three points on the end point
+            ctrl[-3:-1] = ctrl[-1]
+        spline = ChordSpline(ctrl, s.duration)
+        if not _exact_ok(spline, p, hz.lim):
+            return planned
+        _emit(out, spline, p)
+        state = _end_state(spline)
+    return out if sum(tp.duration for tp in out) < sum(tp.duration for tp in planned) else planned

@@ -143,41 +143,33 @@ class Geometry:
         self.tubes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-class WindowLP:
-    """The LP of a window whose piece k has ``ns[k]`` control points; ``feeds[k]``: feed rows;
-    ``regions[k]``: for an arc piece its region rows per control point, else 0 (tube rows).
-
-    ``timed``: the durations move too, one variable sigma_k = dT_k / T_k per piece (the
-    sequential LP step of section 2 of docs/METHOD.md, see ``step``); otherwise they are fixed
-    and the LP only asks whether control points exist (``solve``)."""
+class WindowRows:
+    """The rows of a window whose piece k has ``ns[k]`` control points (consecutive pieces share
+    their junction point; x holds them relative to the window's start point, three coordinates
+    each); ``feeds[k]``: feed rows; ``regions[k]``: for an arc piece its region rows per
+    control point, else 0 (tube rows). ``timed``: one more variable per piece, its relative
+    change of duration (WindowLP.step). The LP and the polish NLP (polish.py) share them."""
 
     def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...], regions: tuple[int, ...], timed: bool = False):
         self.ns, self.feeds, self.regions, self.w, self.timed = ns, feeds, regions, len(ns), timed
         self.first = np.concatenate([[0], np.cumsum(np.array(ns) - 1)])  # first point of each piece
         self.n_points = 3 * (int(self.first[-1]) + 1)
         self.nx = self.n_points + (self.w if timed else 0)
-        rows, cols = [], []
-        base = 0
-        for kind, k, count, idx in self._blocks():
-            c = self._block_columns(kind, k, idx)
-            rows.append(np.repeat(np.arange(count), c.shape[1]) + base)
-            cols.append(c.reshape(-1))
-            base += count
-        rows, cols = np.concatenate(rows), np.concatenate(cols)
-        # merged (row, col) entries in column-major order, as casadi stores nonzeros
-        key = cols.astype(np.int64) * base + rows
-        uniq, self.a_inv = np.unique(key, return_inverse=True)
-        self.a_nnz = len(uniq)
-        sp = ca.Sparsity.triplet(base, self.nx, (uniq % base).tolist(), (uniq // base).tolist())
-        self.solver = ca.conic(
-            "window", "highs", {"h": ca.Sparsity(self.nx, self.nx), "a": sp},
-            {"error_on_fail": False, "highs": HIGHS_OPTIONS},
-        )
 
     def points(self, k: int) -> np.ndarray:
         """Variable indices of piece k's control points; shape (n_k, 3)."""
         pts = self.first[k] + np.arange(self.ns[k])
         return 3 * pts[:, None] + np.arange(3)
+
+    def shape_rows(self, pieces, k: int, origin, frame) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Piece k's tube or region rows, which do not depend on the durations: (values, columns,
+        lower, upper), a row per column-index row, each over the point's 3 coordinates."""
+        kind = "region" if self.regions[k] else "tube"
+        if kind == "tube":
+            vals, lo, hi = self._tube_rows(pieces, k, origin, frame)
+        else:
+            vals, lo, hi = _region_rows(pieces[k], self.ns[k], origin)
+        return vals, self.block_columns(kind, k, self.points(k)), lo, hi
 
     # -- structure -------------------------------------------------------------------------
     def _blocks(self):
@@ -197,7 +189,7 @@ class WindowLP:
             if k + 1 < self.w:
                 yield "join", k, 6, np.concatenate([idx, self.points(k + 1)], axis=0)
 
-    def _block_columns(self, kind, k, idx) -> np.ndarray:
+    def block_columns(self, kind, k, idx) -> np.ndarray:
         """(rows, width): the variables each row of the block touches, in the order of its values."""
         n = self.ns[k]
         sigma = self.n_points + k
@@ -219,11 +211,88 @@ class WindowLP:
             c = np.hstack([c, np.full((6, 1), sigma), np.full((6, 1), sigma + 1)])
         return c
 
+    def _tube_rows(self, pieces, k: int, origin, frame):
+        """Piece k's tube rows: coefficients, lower and upper bounds."""
+        p = pieces[k]
+        n = self.ns[k]
+        shrink = 1.0 - LIMIT_MARGIN
+        d, m1, m2 = frame
+        coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
+        off = coef @ (p.a - origin)
+        # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
+        # segment |m1| <= r, not an octagon: the full radius is usable.
+        planar = np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12
+        octagon = 1.0 if planar else OCTAGON
+        h = octagon * p.radius * shrink
+        low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
+        high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
+        if planar and p.bulge is not None:  # an arc chord: more room on the arc's side
+            side = float(p.bulge @ m1)  # m1 is +-bulge in the arc's plane
+            if abs(abs(side) - 1) < 1e-9:
+                wide = p.bulge_room * shrink
+                if side > 0:
+                    high[:, 1] = off[1] + wide
+                else:
+                    low[:, 1] = off[1] - wide
+        if p.straight and n > 6:  # the middle of a long line stays on it
+            inner = STRAIGHT_BAND * h
+            low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
+            high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
+        if k + 1 < self.w:  # the junction lies on the curve: keep it within reach of the vertex
+            r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
+            low[-1] = off + np.array([p.length - r] + [-octagon * r] * 4)
+            high[-1] = off + np.array([p.length] + [octagon * r] * 4)
+        return np.tile(coef.reshape(-1), n), low.reshape(-1), high.reshape(-1)
+
+    def variable_bounds(self, pieces, T, start: State, stops):
+        lbx = np.full(self.nx, -np.inf)
+        ubx = np.full(self.nx, np.inf)
+        for k, p in enumerate(pieces):  # planar stretches keep their out-of-plane coordinate
+            for ax in np.flatnonzero(p.flat):
+                pts = self.points(k)[:, ax]
+                lbx[pts] = ubx[pts] = p.a[ax] - start.p[ax]
+        head = start_points(start, T[0], self.ns[0]) - start.p
+        lbx[:9] = ubx[:9] = head.reshape(-1)
+        for k, p in enumerate(pieces):
+            if stops[k] or k == self.w - 1:
+                end = self.points(k)[-1]
+                lbx[end] = ubx[end] = p.b - start.p
+        return lbx, ubx
+
+
+
+class WindowLP(WindowRows):
+    """The LP of a window (see WindowRows).
+
+    ``timed``: the durations move too, one variable sigma_k = dT_k / T_k per piece (the
+    sequential LP step of section 2 of docs/METHOD.md, see ``step``); otherwise they are fixed
+    and the LP only asks whether control points exist (``solve``)."""
+
+    def __init__(self, ns: tuple[int, ...], feeds: tuple[bool, ...], regions: tuple[int, ...], timed: bool = False):
+        super().__init__(ns, feeds, regions, timed)
+        rows, cols = [], []
+        base = 0
+        for kind, k, count, idx in self._blocks():
+            c = self.block_columns(kind, k, idx)
+            rows.append(np.repeat(np.arange(count), c.shape[1]) + base)
+            cols.append(c.reshape(-1))
+            base += count
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        # merged (row, col) entries in column-major order, as casadi stores nonzeros
+        key = cols.astype(np.int64) * base + rows
+        uniq, self.a_inv = np.unique(key, return_inverse=True)
+        self.a_nnz = len(uniq)
+        sp = ca.Sparsity.triplet(base, self.nx, (uniq % base).tolist(), (uniq // base).tolist())
+        self.solver = ca.conic(
+            "window", "highs", {"h": ca.Sparsity(self.nx, self.nx), "a": sp},
+            {"error_on_fail": False, "highs": HIGHS_OPTIONS},
+        )
+
     # -- numbers -----------------------------------------------------------------------------
     def solve(self, pieces, durations, start: State, limits, stops, geo: Geometry) -> list[ChordSpline] | None:
         """Control points for the window, or None if the solver finds no feasible point."""
         T = np.asarray(durations, dtype=float)
-        x = self._run(pieces, T, None, start, limits, stops, geo, np.zeros(self.nx), self._variable_bounds(pieces, T, start, stops))
+        x = self._run(pieces, T, None, start, limits, stops, geo, np.zeros(self.nx), self.variable_bounds(pieces, T, start, stops))
         if x is None:
             return None
         x = x[:self.n_points].reshape(-1, 3) + start.p
@@ -241,7 +310,7 @@ class WindowLP:
         only if that is feasible and passes the exact check."""
         T = np.array([s.duration for s in sol])
         x0 = np.concatenate([s.ctrl[:-1] for s in sol[:-1]] + [sol[-1].ctrl]) - start.p
-        lbx, ubx = self._variable_bounds(pieces, T, start, [False] * self.w)
+        lbx, ubx = self.variable_bounds(pieces, T, start, [False] * self.w)
         lbx[self.n_points:] = -reach
         ubx[self.n_points:] = reach
         if not free_first:
@@ -288,12 +357,7 @@ class WindowLP:
                     lo.append(np.full(m, -shrink))
                     hi.append(np.full(m, shrink))
             elif kind == "feed":
-                dirs = _feed_directions(p, n, fr[k])  # (n-1, nf, 3)
-                # row (j, f): D1[j, j] dirs[j, f] . Q_j + D1[j, j+1] dirs[j, f] . Q_j+1
-                pair = np.stack([np.diag(d1), np.diag(d1, 1)], axis=1)  # (n-1, 2)
-                rows = np.einsum("jp,jfx->jfpx", pair, dirs).reshape(-1, 6)
-                radius = p.feed * T[k] * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2) * shrink
-                offs = np.tile(np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * T[k] * shrink] * 2]), n - 1)
+                rows, offs = feed_rows(p, n, fr[k], T[k] * shrink)
                 if self.timed:  # linear in T: the offsets grow with (1 + sigma)
                     rows = np.hstack([rows, -offs[:, None]])
                 vals.append(rows.reshape(-1))
@@ -332,53 +396,6 @@ class WindowLP:
             return None
         return np.asarray(res["x"]).reshape(-1)
 
-    def _tube_rows(self, pieces, k: int, origin, frame):
-        """Piece k's tube rows: coefficients, lower and upper bounds."""
-        p = pieces[k]
-        n = self.ns[k]
-        shrink = 1.0 - LIMIT_MARGIN
-        d, m1, m2 = frame
-        coef = np.stack([d, m1, (m1 + m2) / math.sqrt(2), m2, (m2 - m1) / math.sqrt(2)])
-        off = coef @ (p.a - origin)
-        # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
-        # segment |m1| <= r, not an octagon: the full radius is usable.
-        planar = np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12
-        octagon = 1.0 if planar else OCTAGON
-        h = octagon * p.radius * shrink
-        low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
-        high = np.tile(off + np.array([p.length, h, h, h, h]), (n, 1))
-        if planar and p.bulge is not None:  # an arc chord: more room on the arc's side
-            side = float(p.bulge @ m1)  # m1 is +-bulge in the arc's plane
-            if abs(abs(side) - 1) < 1e-9:
-                wide = p.bulge_room * shrink
-                if side > 0:
-                    high[:, 1] = off[1] + wide
-                else:
-                    low[:, 1] = off[1] - wide
-        if p.straight and n > 6:  # the middle of a long line stays on it
-            inner = STRAIGHT_BAND * h
-            low[3:n - 3, 1:] = np.maximum(low[3:n - 3, 1:], off[1:] - inner)
-            high[3:n - 3, 1:] = np.minimum(high[3:n - 3, 1:], off[1:] + inner)
-        if k + 1 < self.w:  # the junction lies on the curve: keep it within reach of the vertex
-            r = JUNCTION * min(p.radius, pieces[k + 1].radius) * shrink
-            low[-1] = off + np.array([p.length - r] + [-octagon * r] * 4)
-            high[-1] = off + np.array([p.length] + [octagon * r] * 4)
-        return np.tile(coef.reshape(-1), n), low.reshape(-1), high.reshape(-1)
-
-    def _variable_bounds(self, pieces, T, start: State, stops):
-        lbx = np.full(self.nx, -np.inf)
-        ubx = np.full(self.nx, np.inf)
-        for k, p in enumerate(pieces):  # planar stretches keep their out-of-plane coordinate
-            for ax in np.flatnonzero(p.flat):
-                pts = self.points(k)[:, ax]
-                lbx[pts] = ubx[pts] = p.a[ax] - start.p[ax]
-        head = start_points(start, T[0], self.ns[0]) - start.p
-        lbx[:9] = ubx[:9] = head.reshape(-1)
-        for k, p in enumerate(pieces):
-            if stops[k] or k == self.w - 1:
-                end = self.points(k)[-1]
-                lbx[end] = ubx[end] = p.b - start.p
-        return lbx, ubx
 
 
 def _region_rows(p: ArcPiece, n: int, origin):
@@ -388,6 +405,18 @@ def _region_rows(p: ArcPiece, n: int, origin):
     shift = np.einsum("ikx,x->ik", g, origin)
     room = np.where(ends, 0.0, LIMIT_MARGIN * p.arc.band)  # the arc's ends lie on its end rows
     return g.reshape(-1), (lo - shift + room).reshape(-1), (hi - shift - room).reshape(-1)
+
+
+def feed_rows(p: TubeChord, n: int, frame, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """The feed polygon's rows over consecutive point pairs, (rows (m, 6), offsets (m,)):
+    row (j, f) is D1[j, j] dirs[j, f] . Q_j + D1[j, j+1] dirs[j, f] . Q_j+1 <= offset."""
+    d1 = operators(n)[0]
+    dirs = _feed_directions(p, n, frame)  # (n-1, nf, 3)
+    pair = np.stack([np.diag(d1), np.diag(d1, 1)], axis=1)  # (n-1, 2)
+    rows = np.einsum("jp,jfx->jfpx", pair, dirs).reshape(-1, 6)
+    radius = p.feed * duration * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2)
+    offs = np.tile(np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * duration] * 2]), n - 1)
+    return rows, offs
 
 
 def _feed_directions(p: TubeChord, n: int, frame) -> np.ndarray:

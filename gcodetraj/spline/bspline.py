@@ -101,20 +101,32 @@ def derivative_operator(knots, degree: int, order: int) -> np.ndarray:
 @lru_cache(maxsize=1024)
 def _derivative_operator(knots: tuple, degree: int, order: int) -> np.ndarray:
     u = np.asarray(knots)
-    p = degree
-    n = len(u) - p - 1
+    n = len(u) - degree - 1
     op = np.eye(n)
     for r in range(1, order + 1):
-        i = np.arange(n - r)
-        gap = u[i + p + 1] - u[i + r]
-        scale = np.divide(p - r + 1, gap, out=np.zeros(n - r), where=gap > 0)
-        op = scale[:, None] * (op[1:] - op[:-1])
+        op = _level_scale(u, degree, n, r)[:, None] * (op[1:] - op[:-1])
     return _frozen(op)
 
 
-def derivative_control_points(ctrl, knots, degree: int, order: int) -> np.ndarray:
-    """Control points of the order-th derivative (degree - order, knots trimmed by order at each end)."""
-    return derivative_operator(knots, degree, order) @ np.asarray(ctrl, dtype=float)
+def _level_scale(u: np.ndarray, p: int, n: int, r: int) -> np.ndarray:
+    """(p - r + 1) / (u_{i+p+1} - u_{i+r}) for the n - r differences of level r (0 on an empty span)."""
+    i = np.arange(n - r)
+    gap = u[i + p + 1] - u[i + r]
+    return np.divide(p - r + 1, gap, out=np.zeros(n - r), where=gap > 0)
+
+
+def derivative_control_points(ctrl, knots, degree: int, order: int, axis: int = 0) -> np.ndarray:
+    """Control points of the order-th derivative (degree - order, knots trimmed by order at each
+    end); the points run along ``axis``. Taken by repeated differences, not through the operator:
+    equal neighbouring points then give an exact 0 (a rest at a piece's end stays exact; the
+    operator's rounded row sums left 1.6e-9 mm/s^2 at the end of a 27-point piece)."""
+    u = np.asarray(knots, dtype=float)
+    _check(u, degree)
+    c = np.moveaxis(np.asarray(ctrl, dtype=float), axis, 0)
+    n = c.shape[0]
+    for r in range(1, order + 1):
+        c = _level_scale(u, degree, n, r).reshape((-1,) + (1,) * (c.ndim - 1)) * (c[1:] - c[:-1])
+    return np.moveaxis(c, 0, axis)
 
 
 def insert_knot(ctrl, knots, degree: int, u: float) -> tuple[np.ndarray, np.ndarray]:
