@@ -703,8 +703,8 @@ def _polish(run: Run, hz: _Horizon, planned: list[TrajectoryPiece], stats: Coupl
     for k, (s, p) in enumerate(zip(proposal, pieces)):
         ctrl = s.ctrl.copy()
         ctrl[:3] = start_points(state, s.duration, len(ctrl))
-        if k == len(pieces) - 1:  # at rest: the last three points on the end point
-            ctrl[-3:-1] = ctrl[-1]
+        if k == len(pieces) - 1:  # at rest on the end point (IPOPT holds it to its tolerances only)
+            ctrl[-3:] = p.b
         spline = ChordSpline(ctrl, s.duration)
         if not _exact_ok(spline, p, hz.lim):
             return planned
