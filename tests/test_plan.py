@@ -54,17 +54,18 @@ def test_corners_hold_limits_and_tolerance(tol):
     assert res.stats.fallbacks == []  # every window found an LP solution
 
 
-# Blending inside the tolerance must never lose to stopping at every corner (G61.1). At 0.001 mm
-# the chord formulation does (issue 16): 2.442 s against 2.397 s with one duration step a window
-# (0.01 mm passes since the repeated steps and the split lines of session 6).
-@pytest.mark.parametrize("tol", [0.2, 0.01, pytest.param(0.001, marks=pytest.mark.xfail(strict=True, reason="issue 16"))])
-def test_blending_beats_stopping_at_every_corner(tol):
+# Blending inside the tolerance must never lose to stopping at every corner (G61.1), and where the
+# tolerance leaves room it must gain. At 0.001 mm the chord formulation lost (issue 16: 2.442 s
+# against 2.397 s); polished it is 2.291 s, 4.3 % faster: a 90-degree corner within 1 um allows
+# well under 1 mm/s, so the corners stop nearly as much as at an exact stop.
+@pytest.mark.parametrize("tol, share", [(0.2, 0.95), (0.01, 0.95), (0.001, 0.99)])
+def test_blending_beats_stopping_at_every_corner(tol, share):
     config = MachineConfig(planner=PlannerOptions(tolerance=tol))
     segs = polyline(ZIGZAG)
     stops = polyline(ZIGZAG, control=PathControl(mode=PathMode.EXACT_STOP))
     blended = plan_coupled(Program("z.nc", segs[0].start, segs), config).trajectory.duration
     stopped = plan_coupled(Program("z.nc", stops[0].start, stops), config).trajectory.duration
-    assert blended < 0.95 * stopped
+    assert blended < share * stopped
 
 
 def test_looser_tolerance_is_faster():
