@@ -10,7 +10,7 @@ from gcodetraj.config import MachineConfig, PlannerOptions
 from gcodetraj.emit.sample import sample
 from gcodetraj.geometry.base import PathControl, Program
 from gcodetraj.geometry.line import Line
-from gcodetraj.plan import coupled, polish
+from gcodetraj.plan import polish
 from gcodetraj.plan.coupled import plan_coupled
 from gcodetraj.plan.window import ChordSpline
 from gcodetraj.spline.bspline import basis_matrix, clamped_knots, derivative_control_points, derivative_operator
@@ -70,8 +70,8 @@ def test_polish_is_faster_and_keeps_every_guarantee(monkeypatch):
 def test_a_proposal_that_breaks_a_guarantee_is_not_taken(monkeypatch, spoil):
     """Whatever IPOPT proposes, only a stitched plan that passes the exact check is kept: here
     the proposal is spoilt (10 % faster on the same curve: past the limits it touches; or one
-    point moved 0.3 mm out of its tube), and the rolling horizon's own plan comes out, bytes
-    and all."""
+    point moved 0.3 mm out of its tube), and the run is planned by the rolling horizon's own
+    search, as where IPOPT fails, bytes and all."""
     program, segs, config = square()
     real = polish.polished
     proposals = []

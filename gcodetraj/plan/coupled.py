@@ -99,6 +99,14 @@ class CoupledStats(PlanStats):
     runs: int = 0  # stretches between programmed stops, each planned alone
     compressed_runs: int = 0  # runs of tiny moves planned along a fitted curve (compress.py)
 
+    def add(self, other: CoupledStats) -> None:
+        """Count another plan's solves and fallbacks in (its pieces and runs are not)."""
+        self.windows += other.windows
+        self.lp_solves += other.lp_solves
+        self.nlp_solves += other.nlp_solves
+        self.compressed_runs += other.compressed_runs
+        self.fallbacks += other.fallbacks
+
 
 def feed_can_bind(p: TubeChord, lim: Limits) -> bool:
     """Whether F can bind: below the largest speed the per-axis limits allow."""
@@ -424,11 +432,7 @@ def plan_coupled(program: Program, config: MachineConfig, progress: Progress | N
     out: list[TrajectoryPiece] = lead
     for planned, run_stats in plans:
         out += planned
-        stats.windows += run_stats.windows
-        stats.lp_solves += run_stats.lp_solves
-        stats.nlp_solves += run_stats.nlp_solves
-        stats.compressed_runs += run_stats.compressed_runs
-        stats.fallbacks += run_stats.fallbacks
+        stats.add(run_stats)
     stats.wall_s = time.perf_counter() - t0
     return PlanResult(Trajectory(out), stats)
 
@@ -540,12 +544,16 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
         beat = math.inf if rival is None else sum(p.duration for p in rival)
         rest = np.concatenate([np.cumsum(ref[::-1])[::-1], [0.0]])  # the reference from piece k on
         refine = polish.refine_factor(hz.ns, float(ref.sum())) if len(run.pieces) > 1 else 0
+        coupled = None
         if refine:  # the polish times the run: the rolling horizon only finds a feasible start
-            coupled, stats = _rolling_horizon(run, hz, progress, search=False)
-            coupled = _polish(run, hz, coupled, stats, refine)
-        else:
-            coupled, stats = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat,
-                                              STEP_LPS_PER_S * (rest[0] - rest))
+            start, stats = _rolling_horizon(run, hz, progress, search=False)
+            coupled = _polish(run, hz, start, stats, refine)
+        if coupled is None:  # not polished, or the polish failed: the rolling horizon's own search
+            coupled, searched = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat,
+                                                 STEP_LPS_PER_S * (rest[0] - rest))
+            if refine:
+                searched.add(stats)
+            stats = searched
         plan = rival if coupled is None else exact.faster_than(sum(p.duration for p in coupled))
         if plan is None:  # the coupled plan, with the rolling horizon's fallbacks
             stats.nlp_solves += exact.stats.nlp_solves
@@ -683,10 +691,10 @@ def _emit(out: list[TrajectoryPiece], spline: ChordSpline, piece: TubeChord) -> 
 
 
 def _polish(run: Run, hz: _Horizon, planned: list[TrajectoryPiece], stats: CoupledStats,
-            refine: int) -> list[TrajectoryPiece]:
+            refine: int) -> list[TrajectoryPiece] | None:
     """The run's plan polished by one NLP (polish.py) where every piece of its proposal,
     stitched to the previous one's end state and brought to rest at the end, passes the exact
-    check and the whole is faster; else the plan as it was."""
+    check and the whole is faster; else None."""
     pieces = run.pieces
     plans = []
     for tp, p in zip(planned, pieces):
@@ -697,7 +705,7 @@ def _polish(run: Run, hz: _Horizon, planned: list[TrajectoryPiece], stats: Coupl
     proposal = polish.polished(pieces, plans, run.start, hz.lim, hz.frames,
                                tuple(feed_can_bind(p, hz.lim) for p in pieces))
     if proposal is None:
-        return planned
+        return None
     state = State(np.array(run.start, dtype=float), np.zeros(3), np.zeros(3))
     out: list[TrajectoryPiece] = []
     for k, (s, p) in enumerate(zip(proposal, pieces)):
@@ -707,7 +715,7 @@ def _polish(run: Run, hz: _Horizon, planned: list[TrajectoryPiece], stats: Coupl
             ctrl[-3:] = p.b
         spline = ChordSpline(ctrl, s.duration)
         if not _exact_ok(spline, p, hz.lim):
-            return planned
+            return None
         _emit(out, spline, p)
         state = _end_state(spline)
-    return out if sum(tp.duration for tp in out) < sum(tp.duration for tp in planned) else planned
+    return out if sum(tp.duration for tp in out) < sum(tp.duration for tp in planned) else None
