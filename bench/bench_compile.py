@@ -16,7 +16,8 @@ All with v 80, a 500, j 10000 per axis (mm/s, mm/s^2, mm/s^3). Printed:
   and CPU (on a shared machine the CPU time is the steadier figure), and the runs of tiny moves
   planned along a fitted curve (plan/compress.py).
 Every compile passes the dense check (compile_program raises otherwise). Each table also gives
-the LP solves (deterministic, the planning cost independent of the load) and per tolerance the
+the LP solves and the NLP solves (the polish's, one per polished run, and exact mode's where it
+was solved to be compared; both deterministic, the planning cost independent of the load) and per tolerance the
 sums of motion, LPs and compile wall and CPU time. Wall times depend on the machine's load;
 compare runs made back to back.
 """
@@ -74,7 +75,7 @@ def compiled(path: Path, tol: float, start=(0.0, 0.0, 0.0)) -> dict:
     r = compile_program(str(path), config_for(tol), start=start).report
     return {"motion": r["motion_time_s"], "wall": time.perf_counter() - t0, "cpu": time.process_time() - c0,
             "dev": r["max_contour_error_ratio"], "fallbacks": len(r["solver"]["fallbacks"]),
-            "lps": r["solver"].get("lp_solves", 0),
+            "lps": r["solver"].get("lp_solves", 0), "nlps": r["solver"].get("nlp_solves", 0),
             "worst": max(max(r["max_ratio"][q]) for q in ("v", "a", "j"))}
 
 
@@ -96,7 +97,8 @@ class Totals:
 
 def peers(tmp: Path) -> None:
     print("peers: coupled motion vs OMG-tools (s)")
-    print(f"  {'program':<14} {'tol':>5} {'coupled':>8} {'OMG':>6} {'ratio':>6} {'wall':>6} {'LPs':>6} {'dev/tol':>7}")
+    print(f"  {'program':<14} {'tol':>5} {'coupled':>8} {'OMG':>6} {'ratio':>7} {'wall':>6} {'LPs':>6} {'NLPs':>5} "
+          f"{'dev/tol':>7}")
     total = Totals()
     for name, text, start, omg in PEERS:
         path = ROOT / "samples" / "pocket.ngc" if text is None else tmp / f"{name}.ngc"
@@ -105,8 +107,8 @@ def peers(tmp: Path) -> None:
         for tol, ref in zip((0.2, 0.01), omg):
             row = compiled(path, tol, start)
             total.add(tol, row)
-            print(f"  {name:<14} {tol:>5g} {row['motion']:8.3f} {ref:6.3f} {row['motion'] / ref:6.3f} "
-                  f"{row['wall']:6.2f} {row['lps']:>6} {row['dev']:7.3f}")
+            print(f"  {name:<14} {tol:>5g} {row['motion']:8.3f} {ref:6.3f} {row['motion'] / ref:7.4f} "
+                  f"{row['wall']:6.2f} {row['lps']:>6} {row['nlps']:>5} {row['dev']:7.3f}")
     total.show()
     print(f"    $ gcodetraj compile samples/pocket.ngc --start 3,0,0 {LIM_FLAGS} --tol 0.2 (square and "
           "line-arc-line: SQUARE, LINE_ARC_LINE in bench/bench_compile.py)")
@@ -115,7 +117,7 @@ def peers(tmp: Path) -> None:
 def samples(tols) -> None:
     print("samples: coupled vs exact mode motion (s), compile wall (s)")
     print(f"  {'program':<12} {'tol':>6} {'coupled':>8} {'exact':>8} {'c/e':>6} {'wall':>7} {'wall/motion':>11} "
-          f"{'LPs':>6} {'dev/tol':>7} {'fallbacks':>9}")
+          f"{'LPs':>6} {'NLPs':>5} {'dev/tol':>7} {'fallbacks':>9}")
     tut = {}
     total = Totals()
     for name in SAMPLES:
@@ -126,7 +128,7 @@ def samples(tols) -> None:
             exact = plan_exact(load_program(str(path)), config_for(tol)).trajectory.duration
             flag = "" if row["motion"] <= exact * (1 + 1e-9) else "  SLOWER THAN EXACT"
             print(f"  {name:<12} {tol:>6g} {row['motion']:8.3f} {exact:8.3f} {row['motion'] / exact:6.3f} "
-                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['lps']:>6} {row['dev']:7.3f} "
+                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['lps']:>6} {row['nlps']:>5} {row['dev']:7.3f} "
                   f"{row['fallbacks']:>9}{flag}")
             if name == "tut.ngc":
                 tut[tol] = row["motion"]
