@@ -3,6 +3,8 @@ stitched plan passes the exact check and is faster."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -10,8 +12,9 @@ from gcodetraj.config import MachineConfig, PlannerOptions
 from gcodetraj.emit.sample import sample
 from gcodetraj.geometry.base import PathControl, Program
 from gcodetraj.geometry.line import Line
-from gcodetraj.plan import polish
+from gcodetraj.plan import polish, window
 from gcodetraj.plan.coupled import plan_coupled
+from gcodetraj.plan.pieces import build_pieces
 from gcodetraj.plan.window import ChordSpline
 from gcodetraj.spline.bspline import basis_matrix, clamped_knots, derivative_control_points, derivative_operator
 
@@ -126,3 +129,27 @@ def test_rest_is_exact_where_the_last_points_are_equal():
         assert np.allclose(derivative_control_points(ctrl, knots, 3, r), derivative_operator(knots, 3, r) @ ctrl,
                            rtol=1e-12, atol=1e-9)
     assert np.any(derivative_operator(knots, 3, 2)[-1] @ ctrl != 0.0)
+
+
+def test_a_planar_tubes_lean_rows_imply_the_other_three():
+    """The polish keeps two of a planar tube's five rows per point: wherever the two hold (and
+    the pinned coordinate is the piece's), so do all five; a tube out of the plane keeps all."""
+    program, _, config = square()
+    pieces = build_pieces(program, config.planner)
+    frames = window.frames(pieces)
+    ns = tuple(9 for _ in pieces)
+    rows = window.WindowRows(ns, (False,) * len(pieces), window.region_counts(pieces, ns))
+    rng = np.random.default_rng(5)
+    for k, p in enumerate(pieces):
+        full, lean = (rows.shape_rows(pieces, k, program.start, frames[k], lean=v) for v in (False, True))
+        assert len(lean[2]) == 2 * ns[k] and len(full[2]) == 5 * ns[k]
+        d, m1, _ = frames[k]
+        lo, hi = lean[2].reshape(-1, 2), lean[3].reshape(-1, 2)
+        for _ in range(200):  # points anywhere in the lean rows' box, z on the plane
+            along, side = rng.uniform(lo, hi).T
+            q = np.outer(along, d) + np.outer(side, m1)
+            q[:, 2] = p.a[2] - program.start[2]
+            value = np.einsum("ikx,ix->ik", full[0].reshape(ns[k], 5, 3), q)
+            assert np.all(value >= full[2].reshape(-1, 5) - 1e-12) and np.all(value <= full[3].reshape(-1, 5) + 1e-12)
+    tilted = replace(pieces[0], flat=(False, False, False))
+    assert len(rows.shape_rows([tilted] + pieces[1:], 0, program.start, frames[0], lean=True)[2]) == 5 * ns[0]

@@ -41,8 +41,9 @@ from gcodetraj.spline.bspline import basis_matrix, clamped_knots
 # pocket at 0.2 mm (6.000 s planned) polished with 1 / 2 / 3 / 4: 5.993 / 5.978 / 5.976 / 5.975 s.
 REFINE = 3
 # The refined points a run's polish may have per second of its reference time, and at most (the
-# NLP is one piece of memory). IPOPT took 2-3 ms per point (30-60 iterations) on the samples,
-# so the polish stays within about the motion time it plans.
+# NLP is one piece of memory). IPOPT took 1-1.5 ms per point (30-60 iterations) on the samples,
+# so the polish costs at most about half the motion time it plans; at 400, pocket.ngc at 0.001 mm
+# was polished (9.29 -> 8.43 s) in 7.9 s of compile, too close to its motion time.
 POINTS_PER_S = 300.0
 MOST_POINTS = 6000
 # Relative tightening of the limits and the tubes: IPOPT's tolerances stay far inside it, and
@@ -113,7 +114,7 @@ def _constraints(rows: WindowRows, pieces, t0, start, lim: Limits, frames, x, s)
     linear, lin_lo, lin_hi = [], [], []
     scaled = {1: [], 2: [], 3: []}  # r -> (row matrix, its piece, lower bound): (A x) / (1 + s_k)^r <= 1
     for k, (p, n) in enumerate(zip(pieces, rows.ns)):
-        vals, cols, lo, hi = rows.shape_rows(pieces, k, start, frames[k])
+        vals, cols, lo, hi = rows.shape_rows(pieces, k, start, frames[k], lean=True)  # a quarter less IPOPT time
         linear.append(_matrix(vals, cols, rows.n_points))
         lin_lo.append(lo)
         lin_hi.append(hi)

@@ -161,15 +161,21 @@ class WindowRows:
         pts = self.first[k] + np.arange(self.ns[k])
         return 3 * pts[:, None] + np.arange(3)
 
-    def shape_rows(self, pieces, k: int, origin, frame) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def shape_rows(self, pieces, k: int, origin, frame, lean: bool = False):
         """Piece k's tube or region rows, which do not depend on the durations: (values, columns,
-        lower, upper), a row per column-index row, each over the point's 3 coordinates."""
+        lower, upper), a row per column-index row, each over the point's 3 coordinates. ``lean``:
+        without the three rows of a planar tube that its pinned binormal makes redundant (the
+        LP keeps its fixed layout of five)."""
         kind = "region" if self.regions[k] else "tube"
-        if kind == "tube":
-            vals, lo, hi = self._tube_rows(pieces, k, origin, frame)
-        else:
+        if kind == "region":
             vals, lo, hi = _region_rows(pieces[k], self.ns[k], origin)
-        return vals, self.block_columns(kind, k, self.points(k)), lo, hi
+            return vals, self.block_columns(kind, k, self.points(k)), lo, hi
+        vals, lo, hi = self._tube_rows(pieces, k, origin, frame)
+        cols = self.block_columns(kind, k, self.points(k))
+        if lean and planar_tube(pieces[k], frame):  # rows 2-4 lean on the pinned m2: implied by row 1
+            keep = np.tile([True, True, False, False, False], self.ns[k])
+            return vals.reshape(-1, 3)[keep].reshape(-1), cols[keep], lo[keep], hi[keep]
+        return vals, cols, lo, hi
 
     # -- structure -------------------------------------------------------------------------
     def _blocks(self):
@@ -221,7 +227,7 @@ class WindowRows:
         off = coef @ (p.a - origin)
         # In a planar stretch m2 is pinned (flat axes), so the cross-section is the
         # segment |m1| <= r, not an octagon: the full radius is usable.
-        planar = np.linalg.norm(m2[list(p.flat)]) > 1 - 1e-12
+        planar = planar_tube(p, frame)
         octagon = 1.0 if planar else OCTAGON
         h = octagon * p.radius * shrink
         low = np.tile(off + np.array([0, -h, -h, -h, -h]), (n, 1))
@@ -396,6 +402,11 @@ class WindowLP(WindowRows):
             return None
         return np.asarray(res["x"]).reshape(-1)
 
+
+
+def planar_tube(p: TubeChord, frame) -> bool:
+    """Whether the tube's binormal m2 is a flat (pinned) axis of the piece."""
+    return bool(np.linalg.norm(frame[2][list(p.flat)]) > 1 - 1e-12)
 
 
 def _region_rows(p: ArcPiece, n: int, origin):
