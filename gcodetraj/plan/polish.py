@@ -2,10 +2,10 @@
 
 The rolling horizon fixes the durations of each LP and searches them window by window, and
 each window must be able to stop at its end; its plan is feasible but not a local optimum of
-the run. Here every piece's spline is first refined (each knot span cut into REFINE, the same
-curve exactly, so the plan stays feasible) for more freedom, then IPOPT moves the points and
-the durations together, from that feasible start, under the same constraints in a time-scaled
-form (docs/METHOD.md, section 3a):
+the run. Here every piece's spline is first refined for more freedom (each knot span cut in up
+to REFINE, as the budget allows: the same curve exactly, so the plan stays feasible), then
+IPOPT moves the points and the durations together, from that feasible start, under the same
+constraints in a time-scaled form (docs/METHOD.md, section 3a):
 - the tube and region rows, the rest at the run's end, the start at rest: linear in the points;
 - the hull limits |D_r P| <= lim T^r as (D_r P) / (1 + s)^r within lim T0^r, with
   T = T0 (1 + s): one two-sided row each;
