@@ -10,9 +10,10 @@ import pytest
 
 from gcodetraj.config import MachineConfig, PlannerOptions
 from gcodetraj.emit.sample import sample
+from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import PathControl, Program
 from gcodetraj.geometry.line import Line
-from gcodetraj.plan import polish, window
+from gcodetraj.plan import coupled, polish, window
 from gcodetraj.plan.coupled import plan_coupled
 from gcodetraj.plan.pieces import build_pieces
 from gcodetraj.plan.window import ChordSpline
@@ -153,3 +154,21 @@ def test_a_planar_tubes_lean_rows_imply_the_other_three():
             assert np.all(value >= full[2].reshape(-1, 5) - 1e-12) and np.all(value <= full[3].reshape(-1, 5) + 1e-12)
     tilted = replace(pieces[0], flat=(False, False, False))
     assert len(rows.shape_rows([tilted] + pieces[1:], 0, program.start, frames[0], lean=True)[2]) == 5 * ns[0]
+
+
+def test_an_unsearched_start_that_corners_itself_falls_back_to_the_search(monkeypatch):
+    """The polish's start (the rolling horizon without its search) may fail its committed-piece
+    check where the searched windows would not: the run is then planned by the search alone."""
+    program, segs, config = square()
+    real = coupled._rolling_horizon
+
+    def cornered(run, hz, progress, give_up=None, budget=None, search=True):
+        if not search:
+            raise InfeasibleError("cornered", SourceSpot(run.file, 2))
+        return real(run, hz, progress, give_up, budget)
+
+    monkeypatch.setattr(coupled, "_rolling_horizon", cornered)
+    res = plan_coupled(program, config)
+    assert res.stats.nlp_solves == 0 and dense_ok(res, segs, 0.2)
+    monkeypatch.setattr(polish, "refine_factor", lambda ns, reference_time: 0)
+    assert plan_coupled(program, config).trajectory.duration == res.trajectory.duration

@@ -546,8 +546,11 @@ def plan_run(run: Run, config: MachineConfig, progress: Progress | None = None):
         refine = polish.refine_factor(hz.ns, float(ref.sum())) if len(run.pieces) > 1 else 0
         coupled = None
         if refine:  # the polish times the run: the rolling horizon only finds a feasible start
-            start, stats = _rolling_horizon(run, hz, progress, search=False)
-            coupled = _polish(run, hz, start, stats, refine)
+            try:
+                start, stats = _rolling_horizon(run, hz, progress, search=False)
+                coupled = _polish(run, hz, start, stats, refine)
+            except InfeasibleError:  # the unsearched windows cornered themselves: the search may not
+                refine = 0
         if coupled is None:  # not polished, or the polish failed: the rolling horizon's own search
             coupled, searched = _rolling_horizon(run, hz, progress, lambda k, spent: spent + share * rest[k] >= beat,
                                                  STEP_LPS_PER_S * (rest[0] - rest))

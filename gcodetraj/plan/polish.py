@@ -125,7 +125,7 @@ def _constraints(rows: WindowRows, pieces, t0, start, lim: Limits, frames, x, s)
             cols = rows.block_columns(f"lim{r}", k, idx).reshape(3, n - r, r + 1)[moving].reshape(-1, r + 1)
             scaled[r].append((_matrix(per_axis / shrink, cols, rows.n_points), k, -1.0))
         if rows.feeds[k]:
-            frows, offs = feed_rows(p, n, frames[k], t0[k] * shrink)
+            frows, offs = feed_rows(p, n, frames[k], t0[k], shrink)
             scaled[1].append((_matrix(frows / offs[:, None], rows.block_columns("feed", k, idx), rows.n_points), k, -np.inf))
     d1, d2, _ = operators(rows.ns[-1])
     last = rows.points(rows.w - 1)

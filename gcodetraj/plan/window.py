@@ -363,7 +363,7 @@ class WindowLP(WindowRows):
                     lo.append(np.full(m, -shrink))
                     hi.append(np.full(m, shrink))
             elif kind == "feed":
-                rows, offs = feed_rows(p, n, fr[k], T[k] * shrink)
+                rows, offs = feed_rows(p, n, fr[k], T[k], shrink)
                 if self.timed:  # linear in T: the offsets grow with (1 + sigma)
                     rows = np.hstack([rows, -offs[:, None]])
                 vals.append(rows.reshape(-1))
@@ -418,15 +418,16 @@ def _region_rows(p: ArcPiece, n: int, origin):
     return g.reshape(-1), (lo - shift + room).reshape(-1), (hi - shift - room).reshape(-1)
 
 
-def feed_rows(p: TubeChord, n: int, frame, duration: float) -> tuple[np.ndarray, np.ndarray]:
+def feed_rows(p: TubeChord, n: int, frame, duration: float, shrink: float) -> tuple[np.ndarray, np.ndarray]:
     """The feed polygon's rows over consecutive point pairs, (rows (m, 6), offsets (m,)):
     row (j, f) is D1[j, j] dirs[j, f] . Q_j + D1[j, j+1] dirs[j, f] . Q_j+1 <= offset."""
     d1 = operators(n)[0]
     dirs = _feed_directions(p, n, frame)  # (n-1, nf, 3)
     pair = np.stack([np.diag(d1), np.diag(d1, 1)], axis=1)  # (n-1, 2)
     rows = np.einsum("jp,jfx->jfpx", pair, dirs).reshape(-1, 6)
-    radius = p.feed * duration * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2)
-    offs = np.tile(np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * duration] * 2]), n - 1)
+    radius = p.feed * duration * math.sqrt(1.0 - FEED_OUT_OF_PLANE ** 2) * shrink
+    offs = np.tile(np.concatenate([FACET_OFFSETS * radius, [FEED_OUT_OF_PLANE * p.feed * duration * shrink] * 2]),
+                   n - 1)
     return rows, offs
 
 
