@@ -170,13 +170,13 @@ def _joins(rows: WindowRows, t0, x, s):
 
 def _product(blocks: list[sp.spmatrix], x):
     """The stacked row blocks times x."""
-    return ca.mtimes(_dm(sp.vstack(blocks)), x)
+    return ca.mtimes(ca.DM(sp.vstack(blocks).tocsc()), x)
 
 
 def _pick(owner: np.ndarray, width: int, values):
     """values[owner], as one sparse product."""
     sel = sp.csr_matrix((np.ones(len(owner)), owner, np.arange(len(owner) + 1)), shape=(len(owner), width))
-    return ca.mtimes(_dm(sel), values)
+    return ca.mtimes(ca.DM(sel.tocsc()), values)
 
 
 def _matrix(vals: np.ndarray, cols: np.ndarray, width: int) -> sp.csr_matrix:
@@ -184,9 +184,3 @@ def _matrix(vals: np.ndarray, cols: np.ndarray, width: int) -> sp.csr_matrix:
     m, per = cols.shape
     return sp.csr_matrix((np.asarray(vals, float).reshape(-1), cols.reshape(-1), np.arange(m + 1) * per),
                          shape=(m, width))
-
-
-def _dm(a: sp.spmatrix) -> ca.DM:
-    a = a.tocsc()
-    a.sort_indices()
-    return ca.DM(ca.Sparsity(a.shape[0], a.shape[1], a.indptr.tolist(), a.indices.tolist()), a.data.tolist())

@@ -266,7 +266,6 @@ class WindowRows:
         return lbx, ubx
 
 
-
 class WindowLP(WindowRows):
     """The LP of a window (see WindowRows).
 
