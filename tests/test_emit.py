@@ -184,3 +184,23 @@ def test_report_is_deterministic_json(tmp_path):
     assert text.index('"a"') < text.index('"b"') < text.index('"c"') and text.endswith("}\n")
     write_report(dict(reversed(list(report.items()))), tmp_path / "s.json")
     assert (tmp_path / "s.json").read_text() == text
+
+
+def test_an_interrupt_inside_the_cleanup_still_removes_the_temporary_file(tmp_path, monkeypatch):
+    """After Ctrl-C the CLI raises the interrupt again every 0.1 s; on a loaded machine one can land
+    in the removal of the temporary file (CI saw one left behind)."""
+    real_unlink = os.unlink
+    hits = []
+
+    def interrupted_unlink(path, *a, **kw):
+        if not hits:
+            hits.append(path)
+            raise KeyboardInterrupt
+        return real_unlink(path, *a, **kw)
+
+    monkeypatch.setattr(os, "unlink", interrupted_unlink)
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_write(tmp_path / "x.txt") as f:
+            f.write("partial")
+            raise KeyboardInterrupt
+    assert hits and os.listdir(tmp_path) == []

@@ -121,24 +121,58 @@ def temporary(path, real: str, folder: bool = False):
     where = os.path.dirname(real)
     with sigterm_exits():
         try:
-            if folder:
-                tmp = tempfile.mkdtemp(dir=where, prefix=f".{os.path.basename(real)}.", suffix=".tmp")
-            else:
-                fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{os.path.basename(real)}.", suffix=".tmp")
-                umask = os.umask(0)
-                os.umask(umask)
-                os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
-                os.close(fd)
+            with _signals_held():  # an interrupt between the creation and the try below would leak it
+                tmp = _create(where, os.path.basename(real), folder)
         except OSError as e:
             raise GcodetrajError(f"cannot write here: {e.strerror}", SourceSpot(os.fspath(path))) from None
         try:
             yield tmp
         finally:
+            _remove(tmp, folder)
+
+
+def _create(where: str, name: str, folder: bool) -> str:
+    if folder:
+        return tempfile.mkdtemp(dir=where, prefix=f".{name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{name}.", suffix=".tmp")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
+    os.close(fd)
+    return tmp
+
+
+def _remove(tmp: str, folder: bool) -> None:
+    """Remove ``tmp`` even when an interrupt lands inside the removal: after Ctrl-C the CLI raises
+    it again every 0.1 s (cli/common.py), and a loaded machine can stall the unwinding that long.
+    The interrupt is passed on once the file is gone."""
+    interrupt = None
+    while True:
+        try:
             if folder:
                 shutil.rmtree(tmp, ignore_errors=True)
             else:
                 with contextlib.suppress(FileNotFoundError):
                     os.unlink(tmp)
+            break
+        except (KeyboardInterrupt, SystemExit) as e:
+            interrupt = e
+    if interrupt is not None:
+        raise interrupt
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT, SIGTERM and SIGALRM wait (POSIX) until the block is done."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM, signal.SIGALRM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def fsync_folder(folder: str) -> None:
