@@ -448,3 +448,30 @@ def test_frames_are_the_runs_so_a_committed_tail_stays_feasible():
     program = load_program(str(Path(__file__).resolve().parents[1] / "samples" / "sshape.ngc"))
     config = MachineConfig(planner=PlannerOptions(tolerance=0.2))
     assert plan_coupled(program, config).stats.fallbacks == []
+
+
+def test_a_window_piece_kept_where_rounding_alone_breaks_its_commit():
+    """systems.ngc at 0.2 mm, line 452: a 0.17 ms piece passed the check, but with its first
+    three points recomputed from the committed state (one ulp away) its jerk was 1.0000011 of
+    the limit. The commit keeps the checked points; points further off still fail."""
+    piece = TubeChord(np.array([1.76524, 0.25956, -0.01]), np.array([1.62664, 0.12192, -0.01]), 0.2,
+                      1.6666666666666667, False, [(0.0, 452)])
+    ctrl = np.array([[1.7244094555934857, 0.22376368029198895, 0.0438527243963688],
+                     [1.7244270738689198, 0.22377947327572184, 0.04385186312692942],
+                     [1.724462349004882, 0.2238110632407363, 0.04385021707774423],
+                     [1.7245153782877114, 0.22385845935729973, 0.04384797829665145],
+                     [1.7245685233258221, 0.22390586581930064, 0.04384597063184796],
+                     [1.7246040309666106, 0.22393747647519002, 0.04384478681524138],
+                     [1.7246218043281176, 0.22395328325283956, 0.0438442337008544]])
+    planned = ChordSpline(ctrl, 0.00017403356030304342)
+    state = window.State(ctrl[0].copy(), np.array([1.214819169604141, 1.088961258187629, -0.05938643819369421]),
+                         np.array([61.1497644374041, 6.335326373065717, 121.22107992058008]))
+    lim = MachineConfig().limits.to_limits()
+    assert _exact_ok(planned, piece, lim)
+    recomputed = planned.ctrl.copy()
+    recomputed[:3] = window.start_points(state, planned.duration, 7)
+    assert not _exact_ok(ChordSpline(recomputed, planned.duration), piece, lim)  # the case: rounding breaks it
+    assert coupled._committed(planned, state, piece, lim, "p.ngc") is planned
+    moved = window.State(state.p, state.v * 1.001, state.a)  # a real mismatch is not papered over
+    with pytest.raises(coupled.InfeasibleError, match="line 452"):
+        coupled._committed(planned, moved, piece, lim, "p.ngc")

@@ -24,7 +24,7 @@ from gcodetraj.config import MachineConfig
 from gcodetraj.errors import InfeasibleError, SourceSpot
 from gcodetraj.geometry.base import Program
 from gcodetraj.limits import Limits
-from gcodetraj.numerics import CHECK_SLACK
+from gcodetraj.numerics import CHECK_SLACK, ROUNDING
 from gcodetraj.plan import compress, polish, reference
 from gcodetraj.plan.base import PlanResult, PlanStats, Progress, leading_dwells
 from gcodetraj.plan.pieces import ArcPiece, TubeChord, build_pieces
@@ -664,14 +664,7 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
             if len(tail) < len(win):  # a window of the committed tail alone keeps its checked plan
                 stats.fallbacks.append({"line": win[0].marks[0][1],
                                         "reason": "no window solve met the limits; continued the safe plan"})
-        head = chosen[0]
-        ctrl = head.ctrl.copy()
-        ctrl[:3] = start_points(state, head.duration, len(ctrl))
-        head = ChordSpline(ctrl, head.duration)
-        if not _exact_ok(head, win[0], hz.lim):
-            line = win[0].marks[0][1]
-            raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}",
-                                  SourceSpot(run.file, line))
+        head = _committed(chosen[0], state, win[0], hz.lim, run.file)
         _emit(out, head, win[0])
         state = _end_state(head)
         if win[0].stop_after:
@@ -684,6 +677,24 @@ def _rolling_horizon(run: Run, hz: _Horizon, progress: Progress | None, give_up=
         if progress is not None:
             progress(run.first + k, run.total)
     return out, stats
+
+
+def _committed(planned: ChordSpline, state: State, piece: TubeChord, lim: Limits, file: str) -> ChordSpline:
+    """A window's first piece with its first three points exactly on the committed state. The
+    window's own (checked) points differ from these by float rounding only (the LP fixes them
+    relative to the state); where that rounding alone breaks the exact check, its own are kept:
+    a piece of 0.17 ms has T^3 = 5e-12 s^3, and one ulp of its points moved its jerk by 1e-6 of
+    the limit (systems.ngc at 0.2 mm, line 452)."""
+    ctrl = planned.ctrl.copy()
+    ctrl[:3] = start_points(state, planned.duration, len(ctrl))
+    head = ChordSpline(ctrl, planned.duration)
+    if _exact_ok(head, piece, lim):
+        return head
+    if np.allclose(planned.ctrl[:3], ctrl[:3], rtol=0.0, atol=ROUNDING * max(1.0, float(np.abs(ctrl).max()))) \
+            and _exact_ok(planned, piece, lim):
+        return planned
+    line = piece.marks[0][1]
+    raise InfeasibleError(f"no trajectory meets the limits and the tolerance at line {line}", SourceSpot(file, line))
 
 
 def _emit(out: list[TrajectoryPiece], spline: ChordSpline, piece: TubeChord) -> None:
