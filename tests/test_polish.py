@@ -172,3 +172,30 @@ def test_an_unsearched_start_that_corners_itself_falls_back_to_the_search(monkey
     assert res.stats.nlp_solves == 0 and dense_ok(res, segs, 0.2)
     monkeypatch.setattr(polish, "refine_factor", lambda ns, reference_time: 0)
     assert plan_coupled(program, config).trajectory.duration == res.trajectory.duration
+
+
+def test_an_iterate_at_the_iteration_limit_is_still_a_proposal(monkeypatch):
+    """Where IPOPT stops at its iteration limit, its iterate goes to the stitch and the check like
+    any other proposal, instead of being thrown away for the full search."""
+    program, segs, config = square()
+    full = plan_coupled(program, config)
+    monkeypatch.setitem(polish._OPTS, "ipopt.max_iter", 30)
+    statuses = []
+    real = polish.ca.nlpsol
+
+    def spied(*args, **kw):
+        solver = real(*args, **kw)
+
+        def solve(**inputs):
+            out = solver(**inputs)
+            statuses.append(solver.stats()["return_status"])
+            return out
+        solve.stats = solver.stats
+        return solve
+
+    monkeypatch.setattr(polish.ca, "nlpsol", spied)
+    cut = plan_coupled(program, config)
+    monkeypatch.setattr(polish, "polished", lambda *args: None)
+    unpolished = plan_coupled(program, config)
+    assert statuses == ["Maximum_Iterations_Exceeded"] and dense_ok(cut, segs, 0.2)
+    assert full.trajectory.duration <= cut.trajectory.duration < unpolished.trajectory.duration

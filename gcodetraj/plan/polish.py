@@ -99,7 +99,10 @@ def polished(pieces: list[TubeChord], plan: list[ChordSpline], start: np.ndarray
                        _OPTS)
     res = solver(x0=np.concatenate([x0.reshape(-1), np.full(rows.w, START_SLOWER)]), lbg=lbg, ubg=ubg,
                  lbx=np.concatenate([lbx, np.full(rows.w, -REACH)]), ubx=np.concatenate([ubx, np.full(rows.w, REACH)]))
-    if solver.stats()["return_status"] not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+    # At the iteration limit the iterate is still a proposal: the checks decide (systems.ngc at
+    # 0.2 mm: 200 iterations of 0.6 s, 26.36 -> 10.63 s, else thrown away for the full search)
+    if solver.stats()["return_status"] not in ("Solve_Succeeded", "Solved_To_Acceptable_Level",
+                                               "Maximum_Iterations_Exceeded"):
         return None
     out = np.asarray(res["x"]).reshape(-1)
     pts = out[:rows.n_points].reshape(-1, 3) + start
