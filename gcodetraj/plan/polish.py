@@ -41,10 +41,11 @@ from gcodetraj.spline.bspline import basis_matrix, clamped_knots
 # pocket at 0.2 mm (6.000 s planned) polished with 1 / 2 / 3 / 4: 5.993 / 5.978 / 5.976 / 5.975 s.
 REFINE = 3
 # The refined points a run's polish may have per second of its reference time, and at most (the
-# NLP is one piece of memory). IPOPT took 1-1.5 ms per point (30-60 iterations) on the samples,
-# so the polish costs at most about half the motion time it plans; at 400, pocket.ngc at 0.001 mm
-# was polished (9.29 -> 8.43 s) in 7.9 s of compile, too close to its motion time.
-POINTS_PER_S = 300.0
+# NLP is one piece of memory). IPOPT takes 0.7-1 ms per point (30-60 iterations) on the samples,
+# so the polish costs at most about half the motion time it plans. Where it polishes, the rolling
+# horizon only finds a start: pocket.ngc at 0.001 mm (302 points per second) compiles in 8.3 s
+# polished (9.29 -> 8.43 s of motion), and in 10.7 s searched at 300.
+POINTS_PER_S = 400.0
 MOST_POINTS = 6000
 # Relative tightening of the limits and the tubes: IPOPT's tolerances stay far inside it, and
 # the re-stitching moves points by rounding only.
@@ -55,9 +56,12 @@ REACH = 0.8
 # off the hull limits it touches): fewer iterations spent leaving the boundary.
 START_SLOWER = 0.01
 # A small initial barrier and bound push keep IPOPT near its feasible start (as exact_nlp.py).
+# MUMPS orders the run's banded KKT system by AMD: 30-40 % less CPU than its automatic choice
+# (star at 0.2 mm 7.4 -> 4.4 s, pocket.ngc at 0.001 mm 6.2 -> 4.2 s), the same iterations.
 _OPTS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 200,
          "ipopt.tol": 1e-7, "ipopt.constr_viol_tol": 1e-9, "ipopt.mu_init": 1e-4,
-         "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8, "ipopt.warm_start_init_point": "yes"}
+         "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8, "ipopt.warm_start_init_point": "yes",
+         "ipopt.mumps_pivot_order": 0}
 
 
 @lru_cache(maxsize=None)
