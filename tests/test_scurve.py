@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from gcodetraj.config import load_machine
@@ -30,13 +30,16 @@ def _plan(tmp_path, text, limits):
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(length=st.floats(1e-3, 500.0), v=st.floats(5.0, 300.0), a=st.floats(50.0, 5000.0),
        j=st.floats(1e3, 1e6), feed=st.sampled_from([600.0, 3000.0, 1e6]))
+# a ramp of 51 us ending at 57 mm: the points' rounding took its jerk 2e-6 past the limit
+@example(length=57.34765625, v=50.0, a=50.0, j=982152.0, feed=3000.0)
 def test_a_line_takes_the_analytic_time_and_passes_the_dense_check(tmp_path, length, v, a, j, feed):
     """Every case of the profile (v, a reached or not) against the independent formula of
     test_exact.py; the sampled table meets every limit and rests at both ends."""
     _, plan, check = _plan(tmp_path, f"G21 G90\nG0 X0 Y0\nG1 X{length:.6f} F{feed}\nM2\n",
                            {"vmax": v, "amax": a, "jmax": j})
     want = s_curve_time(round(length, 6), min(v, feed / 60.0), a, j)
-    assert plan.trajectory.duration == pytest.approx(want, rel=1e-5)
+    # the limits keep room for the points' rounding on short ramps (up to 2e-5 here: scurve._rounding)
+    assert plan.trajectory.duration == pytest.approx(want, rel=3e-5)
     assert plan.stats.nlp_solves == 0
     assert check.ok, check.summary()
 

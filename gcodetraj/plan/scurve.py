@@ -24,6 +24,8 @@ from gcodetraj.trajectory import TrajectoryPiece
 # Share of each limit the profile uses: leaves the sampled finite differences room for rounding.
 LIMIT_SHARE = 1.0 - 1e-6
 MIN_PHASE_S = 1e-12  # shorter jerk and hold phases are left out (their effect is below rounding)
+ROUNDING_ULPS = 1  # rounding of each of a phase's points: twice the half ulp of a + s d, at most
+HOLD_ROOM = 1e-5  # a hold whose rounding would take more of the acceleration limit is left out
 
 
 def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
@@ -39,39 +41,62 @@ def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
     d = (b - a) / length
     vmax, amax, jmax = limits
     speed = min(reference.axis_caps(d, vmax), segs[0].feed) * LIMIT_SHARE
-    phases = _phases(length, speed, reference.axis_caps(d, amax) * LIMIT_SHARE,
-                     reference.axis_caps(d, jmax) * LIMIT_SHARE)
+    accel, jerk = reference.axis_caps(d, amax) * LIMIT_SHARE, reference.axis_caps(d, jmax) * LIMIT_SHARE
+    # The points are absolute coordinates: their rounding, differenced over a short phase, is part
+    # of its acceleration and jerk (a ramp at 982152 mm/s^3 and 50 mm/s^2 lasts 51 us, and the
+    # rounding at 57 mm moved its jerk by 2e-6). The limits make room for it where it would.
+    size, a_low, j_low = float(max(np.abs(a).max(), np.abs(b).max())), float(np.min(amax)), float(np.min(jmax))
+    phases = _phases(length, speed, accel, jerk)
+    if _rounding(size, _shortest(phases, "hold"), 2, a_low) > HOLD_ROOM:  # too short to carry it: no hold
+        speed = min(speed, accel * accel / jerk)
+        phases = _phases(length, speed, accel, jerk)
+    ramp = _shortest(phases, "ramp")
+    if math.isfinite(ramp):
+        accel *= max(0.5, 1.0 - _rounding(size, min(ramp, _shortest(phases, "hold")), 2, a_low))
+        jerk *= max(0.5, 1.0 - _rounding(size, ramp, 3, j_low))
+        phases = _phases(length, speed, accel, jerk)
     starts = [float(np.linalg.norm(s.seg.at(np.array([s.u0]))[0] - a)) for s in chain.subs]
     lines = [s.seg.line for s in chain.subs]
     out = []
-    for s0, ctrl_s, h in phases:
+    for s0, ctrl_s, h, _ in phases:
         marks = _marks(ctrl_s, s0, starts, lines)
         out.append(TrajectoryPiece(a + np.outer(ctrl_s, d), h, 3, marks))
     return out
 
 
-def _phases(length: float, speed: float, accel: float, jerk: float) -> list[tuple[float, np.ndarray, float]]:
-    """(start distance, the 4 Bezier control values of s, duration) of each non-empty phase."""
+def _phases(length: float, speed: float, accel: float, jerk: float) -> list[tuple[float, np.ndarray, float, str]]:
+    """(start distance, the 4 Bezier control values of s, duration, kind: ramp, hold or cruise)
+    of each non-empty phase."""
     # the highest speed from which the chain can still stop: up to it and down again in length / 2
     # each; the bisection ends on the feasible side, so the cruise below is never negative
     peak = reference.reachable_speed(0.0, 0.5 * length, speed, accel, jerk)
     ramp = accel / jerk if peak >= accel * accel / jerk else math.sqrt(peak / jerk)
     hold = max(peak / accel - accel / jerk, 0.0) if peak >= accel * accel / jerk else 0.0
     half, state = [], (0.0, 0.0, 0.0)  # (s, v, a) at the start of each phase
-    for j, h in ((jerk, ramp), (0.0, hold), (-jerk, ramp)):
+    for j, h, kind in ((jerk, ramp, "ramp"), (0.0, hold, "hold"), (-jerk, ramp, "ramp")):
         if h >= MIN_PHASE_S:
-            half.append((state, j, h))
+            half.append((state, j, h, kind))
             state = _advance(state, j, h)
     reach = state[0]
     cruise = (length - 2.0 * reach) / peak
-    out = [(s0, _bezier(s0, v0, a0, j, h), h) for (s0, v0, a0), j, h in half]
+    out = [(s0, _bezier(s0, v0, a0, j, h), h, kind) for (s0, v0, a0), j, h, kind in half]
     if cruise > 0.0:  # however short: leaving it out would jump by its length
         out.append((reach, np.array([reach, reach + peak * cruise / 3, length - reach - peak * cruise / 3,
-                                     length - reach]), cruise))
-    for (s0, v0, a0), j, h in reversed(half):  # the mirror image, backwards from rest at the end
+                                     length - reach]), cruise, "cruise"))
+    for (s0, v0, a0), j, h, kind in reversed(half):  # the mirror image, backwards from rest at the end
         ctrl = length - _bezier(s0, v0, a0, j, h)[::-1]
-        out.append((float(ctrl[0]), ctrl, h))
+        out.append((float(ctrl[0]), ctrl, h, kind))
     return out
+
+
+def _shortest(phases, kind: str) -> float:
+    return min((h for _, _, h, k in phases if k == kind), default=math.inf)
+
+
+def _rounding(size: float, h: float, k: int, limit: float) -> float:
+    """The share of ``limit`` that ROUNDING_ULPS ulps of points of this size can add to the k-th
+    derivative of a phase lasting h (a Bezier's k-th difference, times its factors 3, 6, 6)."""
+    return ROUNDING_ULPS * 2.0 ** k * 6.0 * np.finfo(float).eps * size / (h ** k * limit)
 
 
 def _advance(state, j: float, h: float):
