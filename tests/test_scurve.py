@@ -77,3 +77,16 @@ def test_other_chains_keep_the_nlp(tmp_path):
         assert scurve.straight_chain_pieces(chains[-1], limits) is None
         plan = plan_exact(load_program(str(f)), load_machine(None))
         assert isinstance(plan.trajectory.pieces[-1], PathPiece)
+
+
+@pytest.mark.parametrize("length, v, a, j", [(1.398, 118.094, 328.032, 1367.2), (14.925, 292.385, 3121.226, 340951.9)])
+def test_every_phase_keeps_the_limits_however_short(tmp_path, length, v, a, j):
+    """Within every piece, not only at the table's samples: these lines left the bisection a
+    cruise of 1e-12 s, whose points' rounding read as acceleration there (1e17 times the limit
+    before; a sample lands in such a cruise about once in 1e9 lines)."""
+    _, plan, _ = _plan(tmp_path, f"G21 G90\nG0 X0 Y0\nG1 X{length:.6f} F1000000\nM2\n", {"vmax": v, "amax": a, "jmax": j})
+    durations = np.array([p.duration for p in plan.trajectory.pieces])
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    for at in (0.25, 0.5, 0.75):
+        _, vel, acc, jerk = plan.trajectory.at(starts + at * durations)
+        assert np.abs(vel).max() <= v and np.abs(acc).max() <= a and np.abs(jerk).max() <= j

@@ -25,7 +25,11 @@ from gcodetraj.trajectory import TrajectoryPiece
 LIMIT_SHARE = 1.0 - 1e-6
 MIN_PHASE_S = 1e-12  # shorter jerk and hold phases are left out (their effect is below rounding)
 ROUNDING_ULPS = 1  # rounding of each of a phase's points: twice the half ulp of a + s d, at most
-HOLD_ROOM = 1e-5  # a hold whose rounding would take more of the acceleration limit is left out
+ROUNDING_ROOM = 1e-5  # a hold whose rounding takes more of the limit goes (see _rounding_proof)
+# A cruise's acceleration and jerk are 0: its rounding may take this share of the limits. The
+# cost of a longer cruise is first order in time (the cruise's bound is active): 3e-4 at 1e-5.
+CRUISE_ROOM = 0.1
+EPS = float(np.finfo(float).eps)
 
 
 def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
@@ -42,19 +46,8 @@ def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
     vmax, amax, jmax = limits
     speed = min(reference.axis_caps(d, vmax), segs[0].feed) * LIMIT_SHARE
     accel, jerk = reference.axis_caps(d, amax) * LIMIT_SHARE, reference.axis_caps(d, jmax) * LIMIT_SHARE
-    # The points are absolute coordinates: their rounding, differenced over a short phase, is part
-    # of its acceleration and jerk (a ramp at 982152 mm/s^3 and 50 mm/s^2 lasts 51 us, and the
-    # rounding at 57 mm moved its jerk by 2e-6). The limits make room for it where it would.
-    size, a_low, j_low = float(max(np.abs(a).max(), np.abs(b).max())), float(np.min(amax)), float(np.min(jmax))
-    phases = _phases(length, speed, accel, jerk)
-    if _rounding(size, _shortest(phases, "hold"), 2, a_low) > HOLD_ROOM:  # too short to carry it: no hold
-        speed = min(speed, accel * accel / jerk)
-        phases = _phases(length, speed, accel, jerk)
-    ramp = _shortest(phases, "ramp")
-    if math.isfinite(ramp):
-        accel *= max(0.5, 1.0 - _rounding(size, min(ramp, _shortest(phases, "hold")), 2, a_low))
-        jerk *= max(0.5, 1.0 - _rounding(size, ramp, 3, j_low))
-        phases = _phases(length, speed, accel, jerk)
+    size = float(max(np.abs(a).max(), np.abs(b).max()))
+    phases = _rounding_proof(length, speed, accel, jerk, size, float(np.min(amax)), float(np.min(jmax)))
     starts = [float(np.linalg.norm(s.seg.at(np.array([s.u0]))[0] - a)) for s in chain.subs]
     lines = [s.seg.line for s in chain.subs]
     out = []
@@ -62,6 +55,36 @@ def straight_chain_pieces(chain: Chain, limits) -> list[TrajectoryPiece] | None:
         marks = _marks(ctrl_s, s0, starts, lines)
         out.append(TrajectoryPiece(a + np.outer(ctrl_s, d), h, 3, marks))
     return out
+
+
+def _rounding_proof(length: float, speed: float, accel: float, jerk: float, size: float, a_low: float,
+                    j_low: float) -> list:
+    """The phases, with room for the rounding of the points (absolute coordinates up to ``size``):
+    differenced over a short phase it is part of its acceleration and jerk (a ramp at 982152
+    mm/s^3 and 50 mm/s^2 lasts 51 us, and the rounding at 57 mm moved its jerk by 2e-6). A hold
+    too short to carry it is left out; the shortest ramp (and hold) lowers the limits by it; the
+    bisection's leftover cruise (down to 1e-13 s, where the rounding read as acceleration was
+    1e17 times the limit) is lengthened by a slightly lower top speed (at most 1e-5 of the time
+    on the lines of tests/test_exact.py)."""
+    phases = _phases(length, speed, accel, jerk)
+    if _rounding(size, _shortest(phases, "hold"), 2, a_low) > ROUNDING_ROOM:
+        speed = min(speed, accel * accel / jerk)
+        phases = _phases(length, speed, accel, jerk)
+    ramp = _shortest(phases, "ramp")
+    if math.isfinite(ramp):
+        accel *= max(0.5, 1.0 - _rounding(size, min(ramp, _shortest(phases, "hold")), 2, a_low))
+        jerk *= max(0.5, 1.0 - _rounding(size, ramp, 3, j_low))
+        phases = _phases(length, speed, accel, jerk)
+    orders = ((2, a_low), (3, j_low))
+    if max(_rounding(size, _shortest(phases, "cruise"), k, lim) for k, lim in orders) > CRUISE_ROOM:
+        least = max((_rounding(size, 1.0, k, lim) / CRUISE_ROOM) ** (1.0 / k) for k, lim in orders)
+        peak = reference.reachable_speed(0.0, 0.5 * length, speed, accel, jerk)
+        # the ramps reach `top`, and the distance they take falls by at least peak / top per unit of
+        # peak (v / a + a / 2j, or 1.5 v / top without a hold): this much lower leaves a cruise >= least
+        top = min(accel, math.sqrt(peak * jerk))
+        if peak > top * least:
+            phases = _phases(length, peak - 0.5 * top * least, accel, jerk)
+    return phases
 
 
 def _phases(length: float, speed: float, accel: float, jerk: float) -> list[tuple[float, np.ndarray, float, str]]:
@@ -96,7 +119,7 @@ def _shortest(phases, kind: str) -> float:
 def _rounding(size: float, h: float, k: int, limit: float) -> float:
     """The share of ``limit`` that ROUNDING_ULPS ulps of points of this size can add to the k-th
     derivative of a phase lasting h (a Bezier's k-th difference, times its factors 3, 6, 6)."""
-    return ROUNDING_ULPS * 2.0 ** k * 6.0 * np.finfo(float).eps * size / (h ** k * limit)
+    return ROUNDING_ULPS * 2.0 ** k * 6.0 * EPS * size / (h ** k * limit)
 
 
 def _advance(state, j: float, h: float):
