@@ -67,13 +67,16 @@ def _rounding_proof(length: float, speed: float, accel: float, jerk: float, size
     1e17 times the limit) is lengthened by a slightly lower top speed (at most 1e-5 of the time
     on the lines of tests/test_exact.py)."""
     phases = _phases(length, speed, accel, jerk)
-    if _rounding(size, _shortest(phases, "hold"), 2, a_low) > ROUNDING_ROOM:
+    no_hold = _rounding(size, _shortest(phases, "hold"), 2, a_low) > ROUNDING_ROOM
+    if no_hold:
         speed = min(speed, accel * accel / jerk)
         phases = _phases(length, speed, accel, jerk)
     ramp = _shortest(phases, "ramp")
     if math.isfinite(ramp):
         accel *= max(0.5, 1.0 - _rounding(size, min(ramp, _shortest(phases, "hold")), 2, a_low))
         jerk *= max(0.5, 1.0 - _rounding(size, ramp, 3, j_low))
+        if no_hold:  # with the lowered limits too
+            speed = min(speed, accel * accel / jerk)
         phases = _phases(length, speed, accel, jerk)
     orders = ((2, a_low), (3, j_low))
     if max(_rounding(size, _shortest(phases, "cruise"), k, lim) for k, lim in orders) > CRUISE_ROOM:
