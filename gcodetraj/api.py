@@ -19,14 +19,16 @@ stable: it shows what a table, even one that fails the check, would do on the ma
 
 from __future__ import annotations
 
+import functools
 import os
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
 from gcodetraj.config import PERIOD_RANGE, MachineConfig
-from gcodetraj.errors import ConfigError, GcodetrajError, SourceSpot, VerificationError
+from gcodetraj.errors import ConfigError, GcodetrajError, GcodetrajWarning, SourceSpot, VerificationError
 from gcodetraj.geometry.base import Program
 
 
@@ -169,6 +171,28 @@ def recorded_config(meta: dict) -> tuple[MachineConfig | None, tuple | None]:
         raise GcodetrajError(f"the table's header records unreadable limits: {e}") from None
 
 
+def _exact_where_unchecked(compile_fn):
+    """A coupled plan that fails the dense check is planned again in exact mode, which keeps the
+    programmed path itself, and a warning says so. Fuzzing found coupled tables whose order
+    check failed where a path doubles back on itself within its tolerance (0.3 mm arcs at 0.2 mm);
+    exact mode's table is checked the same way, and if it fails too, that error is raised."""
+
+    @functools.wraps(compile_fn)
+    def run(path, config, *args, mode: str = "coupled", **kwargs):
+        try:
+            return compile_fn(path, config, *args, mode=mode, **kwargs)
+        except VerificationError as e:
+            if mode != "coupled":
+                raise
+            failed = "; ".join(line.strip() for line in e.message.splitlines()[1:])
+            warnings.warn(GcodetrajWarning(f"the coupled plan failed the dense check ({failed}): planned in exact "
+                                           "mode instead, along the programmed path", SourceSpot(path)), stacklevel=2)
+            return compile_fn(path, config, *args, mode="exact", **kwargs)
+
+    return run
+
+
+@_exact_where_unchecked
 def compile_program(path: str, config: MachineConfig, start=(0.0, 0.0, 0.0),
                     progress: Callable[[int, int], None] | None = None, mode: str = "coupled") -> CompileResult:
     """Load, plan, sample and densely check a program, the table in memory (for programs that
@@ -212,6 +236,7 @@ def write_outputs(result: CompileResult, output: str, fmt: str, report_path: str
 
 # --- compile of any length: streamed to the output -------------------------------------------
 
+@_exact_where_unchecked
 def compile_to(path: str, config: MachineConfig, output: str, fmt: str = "csv", *, columns=("x", "y", "z"),
                report_path: str | None = None, start=(0.0, 0.0, 0.0), progress=None, mode: str = "coupled",
                workers: int = 1, scheduler: str | None = None, dry_run: bool = False,

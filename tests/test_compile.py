@@ -301,3 +301,48 @@ def test_a_loop_pass_played_twice_fails_verify(cnc_samples, tmp_path):
     write_csv(broken, str(out))
     res = run("verify", SAMPLES / "oloop.ngc", out, *LIMITS)
     assert res.exit_code == 1, res.output
+
+
+# Found by fuzzing (random lines, arcs, splines and rapids): the path doubles back on itself
+# within its tolerance (0.3 mm arcs at 0.2 mm, 0.5 mm for the rapids), and the coupled table
+# failed its order check (0.85 mm of backtracking on line 4).
+DOUBLING_BACK = """G21 G90 G17
+G0 X0 Y0
+F300
+G0 X4.0450 Y17.1684
+G2 X4.210354 Y16.645840 I-0.141365 J-0.332165
+G2 X4.195501 Y16.752577 I0.326602 J0.099852
+G5 X4.2076 Y16.7898 I0.0031 J0.0209 P0.0185 Q-0.0166
+G0 X4.2402 Y16.7521 Z-0.508
+G2 X3.599138 Y16.261296 I-0.409140 J-0.129629
+G1 X-5.9752 Y26.0359
+G3 X-5.537899 Y25.681963 Z2.017 I0.263380 J-0.121722
+G2 X-4.304411 Y27.980092 Z-0.077 I2.373213 J0.206304
+M2
+"""
+
+
+def test_a_coupled_table_that_fails_its_check_is_planned_in_exact_mode(tmp_path):
+    prog, out = tmp_path / "back.ngc", tmp_path / "back.csv"
+    prog.write_text(DOUBLING_BACK)
+    res = CliRunner().invoke(main, ["compile", str(prog), "--tol", "0.2", "--vmax", "24", "--amax", "150",
+                                    "--jmax", "3000", "-o", str(out), "--report", str(tmp_path / "r.json")])
+    assert res.exit_code == 0, res.output
+    assert "warning: the coupled plan failed the dense check (order:" in res.output
+    assert "planned in exact mode instead" in res.output
+    assert json.loads((tmp_path / "r.json").read_text())["mode"] == "exact" and "# mode: exact" in out.read_text()
+    check = CliRunner().invoke(main, ["verify", str(prog), str(out)])
+    assert check.exit_code == 0, check.output
+
+
+def test_the_exact_fallback_fails_where_its_own_table_fails(tmp_path, monkeypatch):
+    """Where the exact plan fails the check too, its error is raised, and no table is left."""
+    from gcodetraj import verify
+
+    monkeypatch.setattr(verify.DenseCheck, "result", lambda self: verify.VerifyResult(
+        [verify.Check("contour", False, 2.0, "row 7")]))
+    prog, out = tmp_path / "back.ngc", tmp_path / "back.csv"
+    prog.write_text(DOUBLING_BACK)
+    res = CliRunner().invoke(main, ["compile", str(prog), "--tol", "0.2", "-o", str(out)])
+    assert res.exit_code == 1 and "planned in exact mode instead" in res.output
+    assert "failed the dense check, nothing was written" in res.output and not out.exists()

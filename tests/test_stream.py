@@ -346,14 +346,15 @@ def test_a_tool_change_stops_the_machine(tmp_path):
 def test_a_failed_check_leaves_no_table(planned, tmp_path, monkeypatch):
     path, config, _ = planned
     from gcodetraj import verify
-    from gcodetraj.errors import VerificationError
+    from gcodetraj.errors import GcodetrajWarning, VerificationError
 
     def failing(self):
         return verify.VerifyResult([verify.Check("contour", False, 2.0, "row 7")])
 
     monkeypatch.setattr(verify.DenseCheck, "result", failing)
     for fmt, name in (("csv", "t.csv"), ("npz", "t.npz"), ("halstreamer", "t.txt")):
-        with pytest.raises(VerificationError, match="nothing was written"):
+        with pytest.raises(VerificationError, match="nothing was written"), \
+                pytest.warns(GcodetrajWarning, match="planned in exact mode instead"):  # which fails too
             compile_to(str(path), config, str(tmp_path / name), fmt, report_path=str(tmp_path / "r.json"))
     assert os.listdir(tmp_path) == []
 
