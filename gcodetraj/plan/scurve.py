@@ -25,6 +25,7 @@ from gcodetraj.trajectory import TrajectoryPiece
 LIMIT_SHARE = 1.0 - 1e-6
 MIN_PHASE_S = 1e-12  # shorter jerk and hold phases are left out (their effect is below rounding)
 ROUNDING_ULPS = 1  # rounding of each of a phase's points: twice the half ulp of a + s d, at most
+LIMIT_ROOM = (1.0 - LIMIT_SHARE) / 10  # rounding below this share needs no room of its own
 ROUNDING_ROOM = 1e-5  # a hold whose rounding takes more of the limit goes (see _rounding_proof)
 # A cruise's acceleration and jerk are 0: its rounding may take this share of the limits. The
 # cost of a longer cruise is first order in time (the cruise's bound is active): 3e-4 at 1e-5.
@@ -62,20 +63,20 @@ def _rounding_proof(length: float, speed: float, accel: float, jerk: float, size
     """The phases, with room for the rounding of the points (absolute coordinates up to ``size``):
     differenced over a short phase it is part of its acceleration and jerk (a ramp at 982152
     mm/s^3 and 50 mm/s^2 lasts 51 us, and the rounding at 57 mm moved its jerk by 2e-6). A hold
-    too short to carry it is left out; the shortest ramp (and hold) lowers the limits by it; the
+    too short to carry it is left out; the shortest ramp (and hold) lowers the limits by it where
+    it is more than LIMIT_ROOM (nearly always it is far less: the same plan as before); the
     bisection's leftover cruise (down to 1e-13 s, where the rounding read as acceleration was
     1e17 times the limit) is lengthened by a slightly lower top speed (at most 1e-5 of the time
     on the lines of tests/test_exact.py)."""
     phases = _phases(length, speed, accel, jerk)
-    no_hold = _rounding(size, _shortest(phases, "hold"), 2, a_low) > ROUNDING_ROOM
-    if no_hold:
-        speed = min(speed, accel * accel / jerk)
-        phases = _phases(length, speed, accel, jerk)
-    ramp = _shortest(phases, "ramp")
-    if math.isfinite(ramp):
-        accel *= max(0.5, 1.0 - _rounding(size, min(ramp, _shortest(phases, "hold")), 2, a_low))
-        jerk *= max(0.5, 1.0 - _rounding(size, ramp, 3, j_low))
-        if no_hold:  # with the lowered limits too
+    hold, ramp = _shortest(phases, "hold"), _shortest(phases, "ramp")  # the ramp is a / j with a hold
+    no_hold = _rounding(size, hold, 2, a_low) > ROUNDING_ROOM
+    a_room = _rounding(size, min(ramp, math.inf if no_hold else hold), 2, a_low)
+    j_room = _rounding(size, ramp, 3, j_low)
+    if no_hold or max(a_room, j_room) > LIMIT_ROOM:  # else within the room LIMIT_SHARE leaves
+        accel *= max(0.5, 1.0 - a_room)
+        jerk *= max(0.5, 1.0 - j_room)
+        if no_hold:
             speed = min(speed, accel * accel / jerk)
         phases = _phases(length, speed, accel, jerk)
     orders = ((2, a_low), (3, j_low))
