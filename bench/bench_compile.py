@@ -17,8 +17,8 @@ All with v 80, a 500, j 10000 per axis (mm/s, mm/s^2, mm/s^3). Printed:
   planned along a fitted curve (plan/compress.py).
 Every compile passes the dense check (compile_program raises otherwise). Each table also gives
 the LP solves and the NLP solves (the polish's, one per polished run, and exact mode's where it
-was solved to be compared; both deterministic, the planning cost independent of the load) and per tolerance the
-sums of motion, LPs and compile wall and CPU time. Wall times depend on the machine's load;
+was solved to be compared; both deterministic, the planning cost independent of the load) and
+per tolerance the sums of motion, LPs and compile wall and CPU time. Wall times depend on the machine's load;
 compare runs made back to back.
 """
 
@@ -128,8 +128,8 @@ def samples(tols) -> None:
             exact = plan_exact(load_program(str(path)), config_for(tol)).trajectory.duration
             flag = "" if row["motion"] <= exact * (1 + 1e-9) else "  SLOWER THAN EXACT"
             print(f"  {name:<12} {tol:>6g} {row['motion']:8.3f} {exact:8.3f} {row['motion'] / exact:6.3f} "
-                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['lps']:>6} {row['nlps']:>5} {row['dev']:7.3f} "
-                  f"{row['fallbacks']:>9}{flag}")
+                  f"{row['wall']:7.2f} {row['wall'] / row['motion']:11.3f} {row['lps']:>6} {row['nlps']:>5} "
+                  f"{row['dev']:7.3f} {row['fallbacks']:>9}{flag}")
             if name == "tut.ngc":
                 tut[tol] = row["motion"]
     total.show()

@@ -84,7 +84,8 @@ def test_every_phase_keeps_the_limits_however_short(tmp_path, length, v, a, j):
     """Within every piece, not only at the table's samples: these lines left the bisection a
     cruise of 1e-12 s, whose points' rounding read as acceleration there (1e17 times the limit
     before; a sample lands in such a cruise about once in 1e9 lines)."""
-    _, plan, _ = _plan(tmp_path, f"G21 G90\nG0 X0 Y0\nG1 X{length:.6f} F1000000\nM2\n", {"vmax": v, "amax": a, "jmax": j})
+    _, plan, _ = _plan(tmp_path, f"G21 G90\nG0 X0 Y0\nG1 X{length:.6f} F1000000\nM2\n",
+                       {"vmax": v, "amax": a, "jmax": j})
     durations = np.array([p.duration for p in plan.trajectory.pieces])
     starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
     for at in (0.25, 0.5, 0.75):

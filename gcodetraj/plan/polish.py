@@ -133,7 +133,8 @@ def _constraints(rows: WindowRows, pieces, t0, start, lim: Limits, frames, x, s)
             scaled[r].append((_matrix(per_axis / shrink, cols, rows.n_points), k, -1.0))
         if rows.feeds[k]:
             frows, offs = feed_rows(p, n, frames[k], t0[k], shrink)
-            scaled[1].append((_matrix(frows / offs[:, None], rows.block_columns("feed", k, idx), rows.n_points), k, -np.inf))
+            feed = _matrix(frows / offs[:, None], rows.block_columns("feed", k, idx), rows.n_points)
+            scaled[1].append((feed, k, -np.inf))
     d1, d2, _ = operators(rows.ns[-1])
     last = rows.points(rows.w - 1)
     rest = np.concatenate([np.stack([d1[-1]] * 3), np.stack([d2[-1]] * 3)])  # the run ends at rest

@@ -402,7 +402,6 @@ class WindowLP(WindowRows):
         return np.asarray(res["x"]).reshape(-1)
 
 
-
 def planar_tube(p: TubeChord, frame) -> bool:
     """Whether the tube's binormal m2 is a flat (pinned) axis of the piece."""
     return bool(np.linalg.norm(frame[2][list(p.flat)]) > 1 - 1e-12)
